@@ -1,0 +1,111 @@
+//! The crate's one error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in `iep-geom`.
+///
+/// File errors name the file (and the line, where the format has lines); mesh errors name the
+/// element (face or vertex index) that is wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum GeomError {
+    /// The file could not be opened, read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// A line of a text file (OBJ, ASCII PLY) or a PLY header could not be parsed.
+    #[error("{}, line {line}: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The 1-based line number.
+        line: usize,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The file is readable but does not hold what a mesh file must (no vertex element, an
+    /// unknown extension, a binary payload cut short…).
+    #[error("{}: {message}", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The mesh read from `origin` (a file, or "mesh" for one built in memory) is invalid.
+    #[error("{origin}: {problem}")]
+    InvalidMesh {
+        /// Where the mesh came from.
+        origin: String,
+        /// The element that is wrong.
+        problem: MeshProblem,
+    },
+    /// Two meshes that must share one topology do not.
+    #[error("the meshes do not share one topology: {0}")]
+    TopologyMismatch(String),
+    /// A vertex index passed to a query is not a vertex of the mesh.
+    #[error("vertex {vertex} is out of range: the mesh has {vertex_count} vertices")]
+    VertexOutOfRange {
+        /// The index given.
+        vertex: usize,
+        /// The mesh's vertex count.
+        vertex_count: usize,
+    },
+    /// A patch of `k` vertices was asked for around `seed`, but fewer are reachable from it.
+    #[error(
+        "a patch of {k} vertices around vertex {seed} was asked for, but only {reachable} vertices are reachable from it"
+    )]
+    PatchTooLarge {
+        /// The seed vertex.
+        seed: u32,
+        /// The patch size asked for.
+        k: usize,
+        /// The size of the seed's connected component.
+        reachable: usize,
+    },
+    /// A dense result would exceed the memory budget it was given.
+    #[error("{what} needs {needed_bytes} bytes, over the budget of {budget_bytes} bytes")]
+    MemoryBudget {
+        /// What was asked for.
+        what: String,
+        /// The bytes it would take.
+        needed_bytes: u64,
+        /// The budget.
+        budget_bytes: u64,
+    },
+    /// An argument outside its documented range.
+    #[error("invalid argument: {0}")]
+    InvalidArgument(String),
+}
+
+/// What is wrong with a mesh's elements. Wrapped in [`GeomError::InvalidMesh`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MeshProblem {
+    /// A face refers to a vertex that does not exist.
+    #[error("face {face} refers to vertex {index}, but the mesh has {vertex_count} vertices")]
+    FaceIndexOutOfRange {
+        /// The 0-based face index.
+        face: usize,
+        /// The offending 0-based vertex index.
+        index: i64,
+        /// The mesh's vertex count.
+        vertex_count: usize,
+    },
+    /// A vertex has a NaN or infinite coordinate.
+    #[error("vertex {vertex} has a non-finite coordinate {position:?}")]
+    NonFiniteCoordinate {
+        /// The 0-based vertex index.
+        vertex: usize,
+        /// Its coordinates.
+        position: [f32; 3],
+    },
+    /// The mesh has no faces.
+    #[error("the mesh has no faces")]
+    NoFaces,
+}
+
+/// Shorthand for results in this crate.
+pub type Result<T> = std::result::Result<T, GeomError>;

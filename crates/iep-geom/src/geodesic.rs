@@ -1,0 +1,740 @@
+//! Dijkstra geodesics over a mesh's edge graph: single source, patches of the `k` nearest
+//! vertices, all pairs inside patches, global all pairs, and shortest paths as a sparse
+//! pair × link incidence matrix for differentiable path lengths in training.
+//!
+//! Distances are `f32`; unreachable vertices are at `f32::INFINITY`, never NaN.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use rayon::prelude::*;
+use sprs::CsMat;
+
+use crate::error::{GeomError, Result};
+use crate::mesh::Mesh;
+use crate::topology::Topology;
+
+/// The paper's patch size k.
+pub const DEFAULT_PATCH_SIZE: usize = 300;
+
+/// Default memory budget for dense all-pairs results: 2 GiB.
+pub const DEFAULT_ALL_PAIRS_BUDGET: u64 = 2 << 30;
+
+/// Which vertex pairs the graph links.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Connectivity {
+    /// Mesh edges only: reads 4–7 % long against exact geodesics on good meshes.
+    #[default]
+    Edges,
+    /// Edges plus the two vertices opposite each interior edge (see
+    /// [`Topology::opposite_pairs`]): several times closer to exact geodesics, about twice the
+    /// cost.
+    EdgesAndOpposite,
+}
+
+/// The vertex pairs a graph of `connectivity` links, in its link (column) order: the mesh's
+/// edges, then (for [`Connectivity::EdgesAndOpposite`]) the opposite pairs.
+///
+/// ```
+/// use iep_geom::{Connectivity, Topology, links};
+/// let t = Topology::new(vec![[0, 1, 2], [2, 1, 3]], 4).unwrap();
+/// assert_eq!(links(&t, Connectivity::Edges).len(), 5);
+/// assert_eq!(links(&t, Connectivity::EdgesAndOpposite).last(), Some(&[0, 3]));
+/// ```
+pub fn links(topology: &Topology, connectivity: Connectivity) -> Vec<[u32; 2]> {
+    let mut links = topology.edges().to_vec();
+    if connectivity == Connectivity::EdgesAndOpposite {
+        links.extend_from_slice(topology.opposite_pairs());
+    }
+    links
+}
+
+/// A weighted graph over a mesh's vertices (CSR), built once and queried many times.
+///
+/// ```
+/// use iep_geom::{Connectivity, GeodesicGraph, primitives};
+/// let grid = primitives::grid(4, 4, 1.0);
+/// let graph = GeodesicGraph::new(&grid, Connectivity::Edges);
+/// let d = graph.single_source(0).unwrap();
+/// assert_eq!(d[4], 4.0); // along the bottom row
+/// assert!((d[24] - 4.0 * 2f32.sqrt()).abs() < 1e-5); // along the diagonal
+/// ```
+#[derive(Debug, Clone)]
+pub struct GeodesicGraph {
+    graph: Csr,
+    /// For each CSR entry, its link index (column of [`PathIncidence::matrix`]).
+    link_ids: Vec<u32>,
+    link_count: usize,
+}
+
+/// A square matrix of distances, row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DistanceMatrix {
+    size: usize,
+    data: Vec<f32>,
+}
+
+/// One patch of the regional geodesics: its vertices (seed first, in order of distance from
+/// the seed) and the all-pairs distances inside it, indexed like `vertices`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Patch {
+    /// Mesh vertex indices.
+    pub vertices: Vec<u32>,
+    /// `distances.get(i, j)` is the geodesic between `vertices[i]` and `vertices[j]`.
+    pub distances: DistanceMatrix,
+}
+
+/// Shortest paths inside a patch as a sparse incidence matrix.
+///
+/// Row `r` is the pair `pairs[r] = [i, j]` (`i < j`, indices into the patch), and has a 1 in
+/// the column of every link on the shortest path between them, so that
+/// `matrix · link_lengths` gives every pair's path length on any mesh of this topology.
+#[derive(Debug, Clone)]
+pub struct PathIncidence {
+    /// `[i, j]` patch-local pairs, `i < j`, row-major over `i`.
+    pub pairs: Vec<[u32; 2]>,
+    /// `pairs.len() × link_count` CSR with values 1.
+    pub matrix: CsMat<f32>,
+}
+
+impl DistanceMatrix {
+    /// Number of rows (and columns).
+    pub fn size(&self) -> usize {
+        self.size
+    }
+
+    /// The distance from `i` to `j`.
+    pub fn get(&self, i: usize, j: usize) -> f32 {
+        self.data[i * self.size + j]
+    }
+
+    /// Row `i`.
+    pub fn row(&self, i: usize) -> &[f32] {
+        &self.data[i * self.size..(i + 1) * self.size]
+    }
+
+    /// All entries, row-major.
+    pub fn as_slice(&self) -> &[f32] {
+        &self.data
+    }
+
+    /// The row-major entries, without copying.
+    pub fn into_vec(self) -> Vec<f32> {
+        self.data
+    }
+
+    /// Number of entries that are infinite (unreachable pairs).
+    pub fn unreachable_count(&self) -> usize {
+        self.data.iter().filter(|d| d.is_infinite()).count()
+    }
+}
+
+impl GeodesicGraph {
+    /// Builds the graph of `mesh` with Euclidean link lengths.
+    pub fn new(mesh: &Mesh, connectivity: Connectivity) -> Self {
+        let links = links(mesh.topology(), connectivity);
+        let p = mesh.positions();
+        let lengths: Vec<f32> = links
+            .iter()
+            .map(|&[a, b]| p[a as usize].distance(p[b as usize]))
+            .collect();
+        let (graph, link_ids) = Csr::from_links(mesh.vertex_count(), &links, &lengths);
+        Self {
+            graph,
+            link_ids,
+            link_count: links.len(),
+        }
+    }
+
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.graph.vertex_count()
+    }
+
+    /// Number of links (columns of [`PathIncidence::matrix`]).
+    pub fn link_count(&self) -> usize {
+        self.link_count
+    }
+
+    /// Distances from `source` to every vertex (`INFINITY` where unreachable).
+    pub fn single_source(&self, source: u32) -> Result<Vec<f32>> {
+        self.check_vertex(source)?;
+        let mut dist = vec![f32::INFINITY; self.vertex_count()];
+        Dijkstra::default().run(&self.graph, source, &mut dist, None, |_, _| true);
+        Ok(dist)
+    }
+
+    /// The `k` vertices nearest `seed` by graph distance, nearest first (the seed itself
+    /// first). Fails when fewer than `k` vertices are reachable.
+    ///
+    /// ```
+    /// use iep_geom::{Connectivity, GeodesicGraph, primitives};
+    /// let grid = primitives::grid(4, 4, 1.0);
+    /// let graph = GeodesicGraph::new(&grid, Connectivity::Edges);
+    /// let patch = graph.nearest(12, 5).unwrap(); // the centre and its 4 axis neighbours
+    /// assert_eq!(patch[0], 12);
+    /// let mut ring = patch[1..].to_vec();
+    /// ring.sort();
+    /// assert_eq!(ring, vec![7, 11, 13, 17]);
+    /// ```
+    pub fn nearest(&self, seed: u32, k: usize) -> Result<Vec<u32>> {
+        self.check_vertex(seed)?;
+        if k == 0 {
+            return Err(GeomError::InvalidArgument(
+                "a patch needs k ≥ 1 vertices".into(),
+            ));
+        }
+        let mut dist = vec![f32::INFINITY; self.vertex_count()];
+        let mut order = Vec::with_capacity(k);
+        Dijkstra::default().run(&self.graph, seed, &mut dist, None, |v, _| {
+            order.push(v);
+            order.len() < k
+        });
+        if order.len() < k {
+            return Err(GeomError::PatchTooLarge {
+                seed,
+                k,
+                reachable: order.len(),
+            });
+        }
+        Ok(order)
+    }
+
+    /// All-pairs distances inside the subgraph induced by `patch` (paths may not leave it),
+    /// sources in parallel. Entries follow `patch`'s order.
+    pub fn patch_geodesics(&self, patch: &[u32]) -> Result<DistanceMatrix> {
+        let local = self.induced(patch)?;
+        Ok(local.graph.all_pairs())
+    }
+
+    /// The regional geodesics of IEP-GAN: for each seed, its `k` nearest vertices and their
+    /// all-pairs distances inside the patch. All patches' sources run in parallel.
+    pub fn regional(&self, seeds: &[u32], k: usize) -> Result<Vec<Patch>> {
+        let patches: Vec<Vec<u32>> = seeds
+            .par_iter()
+            .map(|&seed| self.nearest(seed, k))
+            .collect::<Result<_>>()?;
+        let locals: Vec<LocalGraph> = patches
+            .iter()
+            .map(|patch| self.induced(patch))
+            .collect::<Result<_>>()?;
+        let matrices: Vec<DistanceMatrix> = locals
+            .par_iter()
+            .map(|local| local.graph.all_pairs())
+            .collect();
+        Ok(patches
+            .into_iter()
+            .zip(matrices)
+            .map(|(vertices, distances)| Patch {
+                vertices,
+                distances,
+            })
+            .collect())
+    }
+
+    /// All-pairs distances over the whole mesh, sources in parallel. Refuses with
+    /// [`GeomError::MemoryBudget`] when the `V × V` `f32` matrix would exceed `budget_bytes`.
+    pub fn all_pairs(&self, budget_bytes: u64) -> Result<DistanceMatrix> {
+        let n = self.vertex_count() as u64;
+        let needed_bytes = n * n * 4;
+        if needed_bytes > budget_bytes {
+            return Err(GeomError::MemoryBudget {
+                what: format!("all-pairs geodesics of {n} vertices"),
+                needed_bytes,
+                budget_bytes,
+            });
+        }
+        Ok(self.graph.all_pairs())
+    }
+
+    /// The shortest paths between every pair of `patch` (inside its induced subgraph) as a
+    /// pair × link incidence matrix. Pairs with no path inside the patch get an empty row.
+    ///
+    /// ```
+    /// use iep_geom::{Connectivity, GeodesicGraph, primitives};
+    /// let grid = primitives::grid(3, 1, 1.0); // vertices 0–3 on the bottom row
+    /// let graph = GeodesicGraph::new(&grid, Connectivity::Edges);
+    /// let paths = graph.path_incidence(&[0, 1, 2, 3]).unwrap();
+    /// assert_eq!(paths.pairs.len(), 6);
+    /// // 0 → 3 runs along three edges of the row.
+    /// let row = paths.pairs.iter().position(|&p| p == [0, 3]).unwrap();
+    /// assert_eq!(paths.matrix.outer_view(row).unwrap().nnz(), 3);
+    /// ```
+    pub fn path_incidence(&self, patch: &[u32]) -> Result<PathIncidence> {
+        let local = self.induced(patch)?;
+        let k = patch.len();
+        // Each source `i` yields the rows of its pairs `(i, j > i)`: their path lengths (in
+        // links) and the sorted link columns, concatenated.
+        let rows: Vec<SourceRows> = (0..k)
+            .into_par_iter()
+            .map_init(
+                || (Dijkstra::default(), vec![0f32; k], vec![NO_PARENT; k]),
+                |(dijkstra, dist, parent), i| {
+                    dist.fill(f32::INFINITY);
+                    parent.fill(NO_PARENT);
+                    dijkstra.run(&local.graph, i as u32, dist, Some(parent), |_, _| true);
+                    let mut rows = SourceRows::default();
+                    for (j, d) in dist.iter().enumerate().skip(i + 1) {
+                        let start = rows.columns.len();
+                        if d.is_finite() {
+                            let mut v = j;
+                            while v != i {
+                                let slot = parent[v] as usize;
+                                rows.columns.push(local.link_ids[slot]);
+                                v = local.graph.source_of(slot) as usize;
+                            }
+                            rows.columns[start..].sort_unstable();
+                        }
+                        rows.pairs.push([i as u32, j as u32]);
+                        rows.lengths.push(rows.columns.len() - start);
+                    }
+                    rows
+                },
+            )
+            .collect();
+        let mut pairs = Vec::with_capacity(k * (k.saturating_sub(1)) / 2);
+        let mut indptr = vec![0usize];
+        let mut indices = Vec::new();
+        for source in rows {
+            pairs.extend(source.pairs);
+            for len in source.lengths {
+                indptr.push(indptr.last().unwrap() + len);
+            }
+            indices.extend(source.columns.into_iter().map(|c| c as usize));
+        }
+        let data = vec![1f32; indices.len()];
+        let matrix = CsMat::new((pairs.len(), self.link_count), indptr, indices, data);
+        Ok(PathIncidence { pairs, matrix })
+    }
+
+    fn check_vertex(&self, v: u32) -> Result<()> {
+        if (v as usize) < self.vertex_count() {
+            Ok(())
+        } else {
+            Err(GeomError::VertexOutOfRange {
+                vertex: v as usize,
+                vertex_count: self.vertex_count(),
+            })
+        }
+    }
+
+    /// The compact subgraph induced by `patch`, renumbered `0..patch.len()`.
+    fn induced(&self, patch: &[u32]) -> Result<LocalGraph> {
+        const ABSENT: u32 = u32::MAX;
+        let mut local_of = vec![ABSENT; self.vertex_count()];
+        for (i, &v) in patch.iter().enumerate() {
+            self.check_vertex(v)?;
+            if local_of[v as usize] != ABSENT {
+                return Err(GeomError::InvalidArgument(format!(
+                    "vertex {v} appears twice in the patch"
+                )));
+            }
+            local_of[v as usize] = i as u32;
+        }
+        let mut offsets = Vec::with_capacity(patch.len() + 1);
+        let mut targets = Vec::new();
+        let mut weights = Vec::new();
+        let mut link_ids = Vec::new();
+        offsets.push(0u32);
+        for &v in patch {
+            for slot in self.graph.range(v) {
+                let local = local_of[self.graph.targets[slot] as usize];
+                if local != ABSENT {
+                    targets.push(local);
+                    weights.push(self.graph.weights[slot]);
+                    link_ids.push(self.link_ids[slot]);
+                }
+            }
+            offsets.push(targets.len() as u32);
+        }
+        Ok(LocalGraph {
+            graph: Csr {
+                offsets,
+                targets,
+                weights,
+            },
+            link_ids,
+        })
+    }
+}
+
+/// The incidence rows of one source's pairs, before concatenation.
+#[derive(Default)]
+struct SourceRows {
+    pairs: Vec<[u32; 2]>,
+    lengths: Vec<usize>,
+    columns: Vec<u32>,
+}
+
+/// "No parent": the source, or a vertex not reached.
+const NO_PARENT: u32 = u32::MAX;
+
+/// A compact weighted adjacency: the rows of `targets` / `weights` between `offsets`.
+#[derive(Debug, Clone)]
+struct Csr {
+    offsets: Vec<u32>,
+    targets: Vec<u32>,
+    weights: Vec<f32>,
+}
+
+struct LocalGraph {
+    graph: Csr,
+    link_ids: Vec<u32>,
+}
+
+impl Csr {
+    /// Both directions of every link; returns the graph and each entry's link index.
+    fn from_links(n: usize, links: &[[u32; 2]], lengths: &[f32]) -> (Self, Vec<u32>) {
+        let mut offsets = vec![0u32; n + 1];
+        for &[a, b] in links {
+            offsets[a as usize + 1] += 1;
+            offsets[b as usize + 1] += 1;
+        }
+        for v in 0..n {
+            offsets[v + 1] += offsets[v];
+        }
+        let mut fill: Vec<u32> = offsets[..n].to_vec();
+        let total = offsets[n] as usize;
+        let (mut targets, mut weights, mut link_ids) =
+            (vec![0u32; total], vec![0f32; total], vec![0u32; total]);
+        for (id, (&[a, b], &w)) in links.iter().zip(lengths).enumerate() {
+            for (from, to) in [(a, b), (b, a)] {
+                let slot = fill[from as usize] as usize;
+                targets[slot] = to;
+                weights[slot] = w;
+                link_ids[slot] = id as u32;
+                fill[from as usize] += 1;
+            }
+        }
+        (
+            Self {
+                offsets,
+                targets,
+                weights,
+            },
+            link_ids,
+        )
+    }
+
+    fn vertex_count(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    fn range(&self, v: u32) -> std::ops::Range<usize> {
+        self.offsets[v as usize] as usize..self.offsets[v as usize + 1] as usize
+    }
+
+    /// The vertex whose row holds entry `slot` (binary search over the offsets).
+    fn source_of(&self, slot: usize) -> u32 {
+        (self.offsets.partition_point(|&o| o as usize <= slot) - 1) as u32
+    }
+
+    /// Dense all-pairs, one Dijkstra per row in parallel, written straight into the rows.
+    fn all_pairs(&self) -> DistanceMatrix {
+        let n = self.vertex_count();
+        let mut data = vec![f32::INFINITY; n * n];
+        if n > 0 {
+            data.par_chunks_mut(n).enumerate().for_each_init(
+                Dijkstra::default,
+                |dijkstra, (source, row)| {
+                    dijkstra.run(self, source as u32, row, None, |_, _| true);
+                },
+            );
+        }
+        DistanceMatrix { size: n, data }
+    }
+}
+
+/// Reusable Dijkstra state: a min-heap of `(distance bits << 32) | vertex` keys. Non-negative
+/// `f32` distances order like their bit patterns, so one `u64` compare orders the heap.
+#[derive(Default)]
+struct Dijkstra {
+    heap: BinaryHeap<Reverse<u64>>,
+}
+
+impl Dijkstra {
+    /// Runs from `source` over `graph`, writing distances into `dist` (which must be all
+    /// `INFINITY`). `on_settle(v, d)` is called as each vertex's distance becomes final; the
+    /// search stops when it returns false. With `parent`, each reached vertex records the CSR
+    /// slot of the entry it was reached through.
+    fn run(
+        &mut self,
+        graph: &Csr,
+        source: u32,
+        dist: &mut [f32],
+        mut parent: Option<&mut [u32]>,
+        mut on_settle: impl FnMut(u32, f32) -> bool,
+    ) {
+        let key = |d: f32, v: u32| Reverse((u64::from(d.to_bits()) << 32) | u64::from(v));
+        self.heap.clear();
+        dist[source as usize] = 0.0;
+        self.heap.push(key(0.0, source));
+        while let Some(Reverse(top)) = self.heap.pop() {
+            let v = top as u32;
+            let d = f32::from_bits((top >> 32) as u32);
+            if d > dist[v as usize] {
+                continue; // a stale entry
+            }
+            if !on_settle(v, d) {
+                break;
+            }
+            for slot in graph.range(v) {
+                let u = graph.targets[slot];
+                let candidate = d + graph.weights[slot];
+                if candidate < dist[u as usize] {
+                    dist[u as usize] = candidate;
+                    if let Some(parent) = parent.as_deref_mut() {
+                        parent[u as usize] = slot as u32;
+                    }
+                    self.heap.push(key(candidate, u));
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::primitives;
+    use glam::Vec3;
+
+    /// Floyd–Warshall in f64 over `n` vertices and weighted links `(a, b, w)`.
+    fn floyd_warshall(
+        n: usize,
+        links: impl IntoIterator<Item = (usize, usize, f64)>,
+    ) -> Vec<Vec<f64>> {
+        let mut d = vec![vec![f64::INFINITY; n]; n];
+        for (i, row) in d.iter_mut().enumerate() {
+            row[i] = 0.0;
+        }
+        for (a, b, w) in links {
+            d[a][b] = w;
+            d[b][a] = w;
+        }
+        for k in 0..n {
+            let via_k = d[k].clone();
+            for row in d.iter_mut() {
+                let to_k = row[k];
+                for (dij, dkj) in row.iter_mut().zip(&via_k) {
+                    *dij = dij.min(to_k + dkj);
+                }
+            }
+        }
+        d
+    }
+
+    fn weighted_links(mesh: &Mesh, links: &[[u32; 2]]) -> Vec<(usize, usize, f64)> {
+        let p = mesh.positions();
+        links
+            .iter()
+            .map(|&[a, b]| {
+                (
+                    a as usize,
+                    b as usize,
+                    f64::from(p[a as usize].distance(p[b as usize])),
+                )
+            })
+            .collect()
+    }
+
+    fn bumpy_sphere() -> Mesh {
+        let sphere = primitives::icosphere(2);
+        let p = sphere
+            .positions()
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| p * (1.0 + 0.15 * ((i * 7919) % 13) as f32 / 13.0))
+            .collect();
+        sphere.with_positions(p).unwrap()
+    }
+
+    #[test]
+    fn hand_computed_square_with_a_diagonal() {
+        // 0 —1— 1, 0 —1— 3, 1 —1— 2, 3 —1— 2, diagonal 0–2 of length √2.
+        let mesh = Mesh::new(
+            vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+            vec![[0, 1, 2], [0, 2, 3]],
+        )
+        .unwrap();
+        let graph = GeodesicGraph::new(&mesh, Connectivity::Edges);
+        let d = graph.single_source(1).unwrap();
+        assert_eq!(d[..3], [1.0, 0.0, 1.0]);
+        assert_eq!(d[3], 2.0);
+        let d0 = graph.single_source(0).unwrap();
+        assert!((d0[2] - 2f32.sqrt()).abs() < 1e-7);
+        // With opposite links, 1–3 are joined directly (length √2).
+        let opposite = GeodesicGraph::new(&mesh, Connectivity::EdgesAndOpposite);
+        assert!((opposite.single_source(1).unwrap()[3] - 2f32.sqrt()).abs() < 1e-7);
+    }
+
+    #[test]
+    fn all_pairs_agrees_with_floyd_warshall_in_both_modes() {
+        let mesh = bumpy_sphere();
+        for connectivity in [Connectivity::Edges, Connectivity::EdgesAndOpposite] {
+            let all = links(mesh.topology(), connectivity);
+            let expected = floyd_warshall(mesh.vertex_count(), weighted_links(&mesh, &all));
+            let graph = GeodesicGraph::new(&mesh, connectivity);
+            let got = graph.all_pairs(DEFAULT_ALL_PAIRS_BUDGET).unwrap();
+            for (i, row) in expected.iter().enumerate() {
+                for (j, &e) in row.iter().enumerate() {
+                    let g = f64::from(got.get(i, j));
+                    assert!(
+                        (g - e).abs() <= 1e-5 * e.max(1.0),
+                        "{connectivity:?} {i}->{j}: {g} vs {e}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn patch_geodesics_agree_with_floyd_warshall_on_the_induced_subgraph() {
+        let mesh = bumpy_sphere();
+        let graph = GeodesicGraph::new(&mesh, Connectivity::Edges);
+        let patch = graph.nearest(5, 40).unwrap();
+        let got = graph.patch_geodesics(&patch).unwrap();
+
+        // The induced subgraph: the mesh edges with both ends in the patch, renumbered.
+        let index: std::collections::HashMap<u32, usize> =
+            patch.iter().enumerate().map(|(i, &v)| (v, i)).collect();
+        let inside = weighted_links(&mesh, mesh.topology().edges())
+            .into_iter()
+            .filter_map(|(a, b, w)| Some((*index.get(&(a as u32))?, *index.get(&(b as u32))?, w)));
+        let n = patch.len();
+        let d = floyd_warshall(n, inside);
+        for (i, row) in d.iter().enumerate() {
+            for (j, &expected) in row.iter().enumerate() {
+                assert!((f64::from(got.get(i, j)) - expected).abs() < 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn regional_gives_one_patch_per_seed_in_order_of_distance() {
+        let mesh = bumpy_sphere();
+        let graph = GeodesicGraph::new(&mesh, Connectivity::Edges);
+        let patches = graph.regional(&[0, 10, 100], 30).unwrap();
+        assert_eq!(patches.len(), 3);
+        for (patch, seed) in patches.iter().zip([0, 10, 100]) {
+            assert_eq!(patch.vertices[0], seed);
+            assert_eq!(patch.vertices.len(), 30);
+            let from_seed = patch.distances.row(0);
+            assert!(from_seed.windows(2).all(|w| w[0] <= w[1]));
+            assert_eq!(
+                patch.distances,
+                graph.patch_geodesics(&patch.vertices).unwrap()
+            );
+        }
+    }
+
+    #[test]
+    fn disconnected_meshes_give_infinity_and_patch_too_large() {
+        // Two separate triangles.
+        let mesh = Mesh::new(
+            vec![
+                Vec3::ZERO,
+                Vec3::X,
+                Vec3::Y,
+                Vec3::Z,
+                Vec3::Z + Vec3::X,
+                Vec3::Z + Vec3::Y,
+            ],
+            vec![[0, 1, 2], [3, 4, 5]],
+        )
+        .unwrap();
+        let graph = GeodesicGraph::new(&mesh, Connectivity::Edges);
+        let d = graph.single_source(0).unwrap();
+        assert!(d[3..].iter().all(|x| x.is_infinite()));
+        assert!(d.iter().all(|x| !x.is_nan()));
+        assert_eq!(graph.all_pairs(1 << 20).unwrap().unreachable_count(), 18);
+        assert!(matches!(
+            graph.nearest(0, 4),
+            Err(GeomError::PatchTooLarge { reachable: 3, .. })
+        ));
+    }
+
+    #[test]
+    fn budget_and_range_errors() {
+        let graph = GeodesicGraph::new(&primitives::icosphere(2), Connectivity::Edges);
+        let err = graph.all_pairs(1000).unwrap_err();
+        assert!(
+            matches!(err, GeomError::MemoryBudget { needed_bytes, .. } if needed_bytes == 162 * 162 * 4)
+        );
+        assert!(matches!(
+            graph.single_source(162),
+            Err(GeomError::VertexOutOfRange { .. })
+        ));
+        assert!(graph.patch_geodesics(&[1, 2, 1]).is_err());
+        assert!(graph.nearest(0, 0).is_err());
+    }
+
+    #[test]
+    fn path_incidence_times_lengths_gives_the_patch_distances() {
+        let mesh = bumpy_sphere();
+        for connectivity in [Connectivity::Edges, Connectivity::EdgesAndOpposite] {
+            let graph = GeodesicGraph::new(&mesh, connectivity);
+            let patch = graph.nearest(3, 50).unwrap();
+            let distances = graph.patch_geodesics(&patch).unwrap();
+            let paths = graph.path_incidence(&patch).unwrap();
+            assert_eq!(
+                paths.matrix.cols(),
+                links(mesh.topology(), connectivity).len()
+            );
+            let p = mesh.positions();
+            let lengths: Vec<f32> = links(mesh.topology(), connectivity)
+                .iter()
+                .map(|&[a, b]| p[a as usize].distance(p[b as usize]))
+                .collect();
+            for (row, &[i, j]) in paths.matrix.outer_iterator().zip(&paths.pairs) {
+                let sum: f32 = row.iter().map(|(c, w)| w * lengths[c]).sum();
+                let expected = distances.get(i as usize, j as usize);
+                assert!(
+                    (sum - expected).abs() < 1e-4,
+                    "{i}-{j}: {sum} vs {expected}"
+                );
+            }
+        }
+    }
+
+    mod properties {
+        use super::*;
+        use proptest::prelude::*;
+
+        fn jittered_sphere(offsets: &[f32]) -> Mesh {
+            let sphere = primitives::icosphere(1);
+            let p = sphere
+                .positions()
+                .iter()
+                .zip(offsets.iter().cycle())
+                .map(|(&p, &o)| p * (1.0 + o))
+                .collect();
+            sphere.with_positions(p).unwrap()
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(32))]
+
+            #[test]
+            fn symmetric_and_triangle_inequality(
+                offsets in proptest::collection::vec(-0.4f32..0.4, 42),
+                opposite in any::<bool>(),
+            ) {
+                let mesh = jittered_sphere(&offsets);
+                let connectivity = if opposite { Connectivity::EdgesAndOpposite } else { Connectivity::Edges };
+                let d = GeodesicGraph::new(&mesh, connectivity).all_pairs(1 << 20).unwrap();
+                let n = d.size();
+                for i in 0..n {
+                    prop_assert_eq!(d.get(i, i), 0.0);
+                    for j in 0..n {
+                        let (a, b) = (d.get(i, j), d.get(j, i));
+                        prop_assert!((a - b).abs() <= 1e-5 * a.max(1.0));
+                        for k in (0..n).step_by(5) {
+                            prop_assert!(d.get(i, j) <= d.get(i, k) + d.get(k, j) + 1e-5);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

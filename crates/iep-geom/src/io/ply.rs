@@ -1,0 +1,298 @@
+//! Stanford PLY through `ply-rs-bw`: ASCII and binary, the `vertex` element's `x y z` and the
+//! `face` element's `vertex_indices` (or `vertex_index`) lists.
+
+use std::io::BufReader;
+use std::path::Path;
+
+use glam::Vec3;
+use ply_rs_bw::parser::Parser;
+use ply_rs_bw::ply::{
+    Addable, DefaultElement, ElementDef, Encoding, Ply, Property, PropertyDef, PropertyType,
+    ScalarType,
+};
+use ply_rs_bw::writer::Writer;
+
+use super::{open, origin, write_atomically};
+use crate::error::{GeomError, MeshProblem, Result};
+use crate::mesh::Mesh;
+
+/// The payload encoding of a written PLY file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlyEncoding {
+    /// Text, one element a line.
+    Ascii,
+    /// Binary little-endian (what FAUST ships).
+    BinaryLittleEndian,
+}
+
+/// Reads a PLY mesh (ASCII, binary little- or big-endian). Polygons are split as fans.
+///
+/// Errors name the file, and the line for ASCII files and headers; faces are named by index.
+pub fn read_ply(path: &Path) -> Result<Mesh> {
+    let mut reader = BufReader::new(open(path)?);
+    let ply = Parser::<DefaultElement>::new()
+        .read_ply(&mut reader)
+        .map_err(|e| match e.line() {
+            Some(line) => GeomError::Parse {
+                path: path.to_path_buf(),
+                line,
+                message: e
+                    .to_string()
+                    .trim_start_matches(&format!("Line {line}: "))
+                    .to_string(),
+            },
+            None => GeomError::Format {
+                path: path.to_path_buf(),
+                message: format!("cannot read the PLY data: {e}"),
+            },
+        })?;
+    let format_error = |message: String| GeomError::Format {
+        path: path.to_path_buf(),
+        message,
+    };
+
+    let vertices = ply
+        .payload
+        .get("vertex")
+        .ok_or_else(|| format_error("no `vertex` element".into()))?;
+    let mut positions = Vec::with_capacity(vertices.len());
+    for (v, element) in vertices.iter().enumerate() {
+        let mut xyz = [0f32; 3];
+        for (value, name) in xyz.iter_mut().zip(["x", "y", "z"]) {
+            *value = element
+                .get(name)
+                .and_then(scalar)
+                .ok_or_else(|| format_error(format!("vertex {v} has no numeric `{name}`")))?
+                as f32;
+        }
+        positions.push(Vec3::from_array(xyz));
+    }
+
+    let faces_in = ply.payload.get("face").map(Vec::as_slice).unwrap_or(&[]);
+    let mut faces = Vec::with_capacity(faces_in.len());
+    for (f, element) in faces_in.iter().enumerate() {
+        let corners = element
+            .get("vertex_indices")
+            .or_else(|| element.get("vertex_index"))
+            .and_then(index_list)
+            .ok_or_else(|| {
+                format_error(format!("face {f} has no integer `vertex_indices` list"))
+            })?;
+        if corners.len() < 3 {
+            return Err(format_error(format!(
+                "face {f} has {} corners; a face needs at least three",
+                corners.len()
+            )));
+        }
+        if let Some(&index) = corners
+            .iter()
+            .find(|&&c| c < 0 || c as usize >= positions.len())
+        {
+            return Err(GeomError::InvalidMesh {
+                origin: origin(path),
+                problem: MeshProblem::FaceIndexOutOfRange {
+                    face: f,
+                    index,
+                    vertex_count: positions.len(),
+                },
+            });
+        }
+        for i in 1..corners.len() - 1 {
+            faces.push([corners[0], corners[i], corners[i + 1]].map(|c| c as u32));
+        }
+    }
+    Mesh::from_parts(positions, faces, &origin(path))
+}
+
+/// Writes a mesh as PLY (`float` x, y, z; `uchar`-counted `int` index lists), atomically.
+pub fn write_ply(path: &Path, mesh: &Mesh, encoding: PlyEncoding) -> Result<()> {
+    let mut ply = Ply::<DefaultElement>::new();
+    ply.header.encoding = match encoding {
+        PlyEncoding::Ascii => Encoding::Ascii,
+        PlyEncoding::BinaryLittleEndian => Encoding::BinaryLittleEndian,
+    };
+    ply.header.comments.push("written by iep-geom".into());
+    let mut vertex = ElementDef::new("vertex".into());
+    for axis in ["x", "y", "z"] {
+        vertex.properties.add(PropertyDef::new(
+            axis.into(),
+            PropertyType::Scalar(ScalarType::Float),
+        ));
+    }
+    ply.header.elements.add(vertex);
+    let mut face = ElementDef::new("face".into());
+    face.properties.add(PropertyDef::new(
+        "vertex_indices".into(),
+        PropertyType::List(ScalarType::UChar, ScalarType::Int),
+    ));
+    ply.header.elements.add(face);
+
+    let vertices = mesh
+        .positions()
+        .iter()
+        .map(|p| {
+            let mut e = DefaultElement::new();
+            e.insert("x".into(), Property::Float(p.x));
+            e.insert("y".into(), Property::Float(p.y));
+            e.insert("z".into(), Property::Float(p.z));
+            e
+        })
+        .collect();
+    let faces = mesh
+        .faces()
+        .iter()
+        .map(|f| {
+            let mut e = DefaultElement::new();
+            e.insert(
+                "vertex_indices".into(),
+                Property::ListInt(f.iter().map(|&i| i as i32).collect()),
+            );
+            e
+        })
+        .collect();
+    ply.payload.insert("vertex".into(), vertices);
+    ply.payload.insert("face".into(), faces);
+
+    write_atomically(path, |out| {
+        Writer::new().write_ply(out, &mut ply).map(|_| ())
+    })
+}
+
+fn scalar(p: &Property) -> Option<f64> {
+    Some(match *p {
+        Property::Char(v) => f64::from(v),
+        Property::UChar(v) => f64::from(v),
+        Property::Short(v) => f64::from(v),
+        Property::UShort(v) => f64::from(v),
+        Property::Int(v) => f64::from(v),
+        Property::UInt(v) => f64::from(v),
+        Property::Float(v) => f64::from(v),
+        Property::Double(v) => v,
+        _ => return None,
+    })
+}
+
+fn index_list(p: &Property) -> Option<Vec<i64>> {
+    Some(match p {
+        Property::ListChar(v) => v.iter().map(|&i| i64::from(i)).collect(),
+        Property::ListUChar(v) => v.iter().map(|&i| i64::from(i)).collect(),
+        Property::ListShort(v) => v.iter().map(|&i| i64::from(i)).collect(),
+        Property::ListUShort(v) => v.iter().map(|&i| i64::from(i)).collect(),
+        Property::ListInt(v) => v.iter().map(|&i| i64::from(i)).collect(),
+        Property::ListUInt(v) => v.iter().map(|&i| i64::from(i)).collect(),
+        _ => return None,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEADER: &str = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n\
+        property float y\nproperty float z\nelement face 1\n\
+        property list uchar int vertex_indices\nend_header\n";
+
+    fn read_bytes(bytes: &[u8]) -> Result<Mesh> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("m.ply");
+        std::fs::write(&path, bytes).unwrap();
+        read_ply(&path)
+    }
+
+    #[test]
+    fn ascii_quad_is_read_as_two_triangles() {
+        let text = format!("{HEADER}0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n");
+        let mesh = read_bytes(text.as_bytes()).unwrap();
+        assert_eq!(mesh.positions()[2], Vec3::new(1.0, 1.0, 0.0));
+        assert_eq!(mesh.faces(), &[[0, 1, 2], [0, 2, 3]]);
+    }
+
+    /// FAUST's layout: binary little-endian, float xyz, `uchar int` lists, little-endian bytes
+    /// built here by hand rather than by the writer under test.
+    #[test]
+    fn binary_little_endian_as_faust_ships() {
+        let mut bytes = HEADER.replace("ascii", "binary_little_endian").into_bytes();
+        for p in [
+            [0f32, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 2.0, 0.0],
+            [0.0, 0.0, 3.0],
+        ] {
+            for c in p {
+                bytes.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        bytes.push(3);
+        for i in [0i32, 2, 3] {
+            bytes.extend_from_slice(&i.to_le_bytes());
+        }
+        let mesh = read_bytes(&bytes).unwrap();
+        assert_eq!(mesh.positions()[3], Vec3::new(0.0, 0.0, 3.0));
+        assert_eq!(mesh.faces(), &[[0, 2, 3]]);
+    }
+
+    #[test]
+    fn truncated_binary_payload_is_an_error_naming_the_element() {
+        let mut bytes = HEADER.replace("ascii", "binary_little_endian").into_bytes();
+        bytes.extend_from_slice(&[0u8; 10]);
+        let err = read_bytes(&bytes).unwrap_err().to_string();
+        assert!(
+            err.contains("m.ply") && err.contains("end of file"),
+            "{err}"
+        );
+        assert!(err.contains("'vertex'"), "{err}");
+    }
+
+    #[test]
+    fn bad_ascii_value_names_the_line() {
+        let text = format!("{HEADER}0 0 0\n1 zero 0\n1 1 0\n0 1 0\n3 0 1 2\n");
+        match read_bytes(text.as_bytes()).unwrap_err() {
+            GeomError::Parse { line, .. } => assert_eq!(line, 11),
+            other => panic!("expected a parse error, got {other}"),
+        }
+    }
+
+    #[test]
+    fn bad_header_is_an_error() {
+        assert!(read_bytes(b"ply\nformat nonsense 1.0\nend_header\n").is_err());
+        assert!(read_bytes(b"not a ply file\n").is_err());
+    }
+
+    #[test]
+    fn out_of_range_face_is_named() {
+        let text = format!("{HEADER}0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 4\n");
+        let err = read_bytes(text.as_bytes()).unwrap_err();
+        assert!(matches!(
+            err,
+            GeomError::InvalidMesh {
+                problem: MeshProblem::FaceIndexOutOfRange {
+                    face: 0,
+                    index: 4,
+                    ..
+                },
+                ..
+            }
+        ));
+    }
+
+    #[test]
+    fn missing_vertex_element_is_a_format_error() {
+        let text = "ply\nformat ascii 1.0\nelement face 0\n\
+            property list uchar int vertex_indices\nend_header\n";
+        let err = read_bytes(text.as_bytes()).unwrap_err();
+        assert!(err.to_string().contains("no `vertex` element"), "{err}");
+    }
+
+    #[test]
+    fn both_encodings_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let mesh = crate::primitives::icosphere(2);
+        for encoding in [PlyEncoding::Ascii, PlyEncoding::BinaryLittleEndian] {
+            let path = dir.path().join(format!("{encoding:?}.ply"));
+            write_ply(&path, &mesh, encoding).unwrap();
+            let back = read_ply(&path).unwrap();
+            assert_eq!(back.positions(), mesh.positions());
+            assert_eq!(back.faces(), mesh.faces());
+        }
+    }
+}

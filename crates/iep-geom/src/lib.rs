@@ -1,0 +1,49 @@
+//! # iep-geom
+//!
+//! The geometry of IEP-GAN pose transfer, in one place: meshes and their [`Topology`], OBJ and
+//! PLY [`io`], uniform and cotangent Laplacians, Laplacian smoothing and the smoothing group
+//! `L_group`, the per-vertex distortion ranking that picks patch seeds, Dijkstra patch
+//! geodesics, and the evaluation metrics. python-train uses these same functions through the
+//! `iep_geom` Python binding.
+//!
+//! Conventions: positions are `f32` ([`glam::Vec3`]), sums accumulate in `f64`; the Laplacian is
+//! negative semi-definite (libigl's sign, see [`laplacian`]); geodesic distances are `f32`
+//! with `INFINITY` for unreachable vertices.
+//!
+//! ```
+//! use iep_geom::{Connectivity, GeodesicGraph, distortion_ranking, primitives, top_n};
+//! let body = primitives::icosphere(3);
+//! let seeds = top_n(&distortion_ranking(&body), 4);
+//! let graph = GeodesicGraph::new(&body, Connectivity::Edges);
+//! let patches = graph.regional(&seeds, 100).unwrap();
+//! assert_eq!(patches[0].distances.size(), 100);
+//! ```
+
+pub mod error;
+pub mod geodesic;
+pub mod io;
+pub mod laplacian;
+pub mod mesh;
+pub mod metrics;
+pub mod primitives;
+pub mod ranking;
+pub mod smoothing;
+pub mod topology;
+
+pub use error::{GeomError, MeshProblem, Result};
+pub use geodesic::{
+    Connectivity, DEFAULT_ALL_PAIRS_BUDGET, DEFAULT_PATCH_SIZE, DistanceMatrix, GeodesicGraph,
+    Patch, PathIncidence, links,
+};
+pub use io::{load_mesh, save_mesh};
+pub use laplacian::{cotan_laplacian, mass_matrix, uniform_laplacian};
+pub use mesh::{Mesh, Validation, bounding_box, bounding_box_center};
+pub use metrics::{DEFAULT_DISTORTION_SAMPLES, disentanglement_error, geodesic_distortion, pmd};
+pub use ranking::{DEFAULT_SEEDS, distortion_ranking, distortion_ranking_pair, top_n};
+pub use smoothing::{
+    DEFAULT_LAMBDA, GROUP_ITERATIONS, SmoothedCopy, laplacian_group, smooth, smooth_many,
+};
+pub use topology::Topology;
+
+pub use glam;
+pub use sprs;

@@ -1,0 +1,241 @@
+//! Connectivity of a triangle mesh, apart from its geometry.
+//!
+//! A [`Topology`] is built once from the face list and shared (through `Arc`) by every mesh of
+//! that topology: a posed body and its Laplacian smoothings all point at the same one.
+
+use std::sync::OnceLock;
+
+use crate::error::MeshProblem;
+
+/// Faces, unique edges and the vertex adjacency (CSR) of a triangle mesh.
+///
+/// Edges are stored once each as `[a, b]` with `a < b`, sorted lexicographically; that order is
+/// the column order of [`crate::PathIncidence`] and of [`crate::Mesh::edge_lengths`].
+///
+/// ```
+/// use iep_geom::Topology;
+/// // Two triangles sharing the edge 1–2.
+/// let t = Topology::new(vec![[0, 1, 2], [2, 1, 3]], 4).unwrap();
+/// assert_eq!(t.edges(), &[[0, 1], [0, 2], [1, 2], [1, 3], [2, 3]]);
+/// assert_eq!(t.neighbors(1), &[0, 2, 3]);
+/// ```
+#[derive(Debug)]
+pub struct Topology {
+    vertex_count: usize,
+    faces: Vec<[u32; 3]>,
+    edges: Vec<[u32; 2]>,
+    /// CSR row starts into `neighbors`, `vertex_count + 1` entries.
+    offsets: Vec<u32>,
+    /// Neighbours of each vertex, ascending within a row.
+    neighbors: Vec<u32>,
+    /// For each entry of `neighbors`, the index of that edge in `edges`.
+    neighbor_edges: Vec<u32>,
+    opposite_pairs: OnceLock<Vec<[u32; 2]>>,
+}
+
+impl Topology {
+    /// Builds the topology of `faces` over `vertex_count` vertices.
+    ///
+    /// Fails with the first face that refers to a missing vertex, or when there are no faces.
+    /// Degenerate faces are kept (see [`crate::Mesh::validate`]); their repeated corner adds no
+    /// self-loop edge.
+    pub fn new(faces: Vec<[u32; 3]>, vertex_count: usize) -> Result<Self, MeshProblem> {
+        if faces.is_empty() {
+            return Err(MeshProblem::NoFaces);
+        }
+        for (face, corners) in faces.iter().enumerate() {
+            if let Some(&index) = corners.iter().find(|&&i| i as usize >= vertex_count) {
+                return Err(MeshProblem::FaceIndexOutOfRange {
+                    face,
+                    index: i64::from(index),
+                    vertex_count,
+                });
+            }
+        }
+        let mut edges: Vec<[u32; 2]> = faces
+            .iter()
+            .flat_map(|&[a, b, c]| [[a, b], [b, c], [c, a]])
+            .filter(|[a, b]| a != b)
+            .map(|[a, b]| [a.min(b), a.max(b)])
+            .collect();
+        edges.sort_unstable();
+        edges.dedup();
+
+        let mut degree = vec![0u32; vertex_count + 1];
+        for &[a, b] in &edges {
+            degree[a as usize + 1] += 1;
+            degree[b as usize + 1] += 1;
+        }
+        let mut offsets = degree;
+        for v in 0..vertex_count {
+            offsets[v + 1] += offsets[v];
+        }
+        let mut fill = offsets.clone();
+        let mut neighbors = vec![0u32; edges.len() * 2];
+        let mut neighbor_edges = vec![0u32; edges.len() * 2];
+        // Edges are sorted by (a, b): visiting them in order fills every row in ascending
+        // neighbour order for the `a` side; rows are sorted below for the `b` side.
+        for (e, &[a, b]) in edges.iter().enumerate() {
+            for (from, to) in [(a, b), (b, a)] {
+                let slot = fill[from as usize] as usize;
+                neighbors[slot] = to;
+                neighbor_edges[slot] = e as u32;
+                fill[from as usize] += 1;
+            }
+        }
+        for v in 0..vertex_count {
+            let (start, end) = (offsets[v] as usize, offsets[v + 1] as usize);
+            let mut row: Vec<(u32, u32)> = neighbors[start..end]
+                .iter()
+                .copied()
+                .zip(neighbor_edges[start..end].iter().copied())
+                .collect();
+            row.sort_unstable();
+            for (slot, (n, e)) in row.into_iter().enumerate() {
+                neighbors[start + slot] = n;
+                neighbor_edges[start + slot] = e;
+            }
+        }
+        Ok(Self {
+            vertex_count,
+            faces,
+            edges,
+            offsets,
+            neighbors,
+            neighbor_edges,
+            opposite_pairs: OnceLock::new(),
+        })
+    }
+
+    /// Number of vertices (referenced or not).
+    pub fn vertex_count(&self) -> usize {
+        self.vertex_count
+    }
+
+    /// The triangles, as given.
+    pub fn faces(&self) -> &[[u32; 3]] {
+        &self.faces
+    }
+
+    /// Unique edges `[a, b]`, `a < b`, sorted.
+    pub fn edges(&self) -> &[[u32; 2]] {
+        &self.edges
+    }
+
+    /// The one-ring of `v`: its neighbours, ascending.
+    pub fn neighbors(&self, v: usize) -> &[u32] {
+        &self.neighbors[self.offsets[v] as usize..self.offsets[v + 1] as usize]
+    }
+
+    /// For each neighbour in [`Self::neighbors`]`(v)`, the index of the connecting edge.
+    pub fn neighbor_edges(&self, v: usize) -> &[u32] {
+        &self.neighbor_edges[self.offsets[v] as usize..self.offsets[v + 1] as usize]
+    }
+
+    /// The CSR row starts of the adjacency (`vertex_count + 1` entries).
+    pub fn adjacency_offsets(&self) -> &[u32] {
+        &self.offsets
+    }
+
+    /// The pairs of vertices opposite each interior edge (the two apexes of the triangles that
+    /// share it), `[c, d]` with `c < d`, sorted, leaving out pairs that are already edges.
+    /// Computed once and cached; used by [`crate::Connectivity::EdgesAndOpposite`].
+    ///
+    /// ```
+    /// use iep_geom::Topology;
+    /// let t = Topology::new(vec![[0, 1, 2], [2, 1, 3]], 4).unwrap();
+    /// assert_eq!(t.opposite_pairs(), &[[0, 3]]);
+    /// ```
+    pub fn opposite_pairs(&self) -> &[[u32; 2]] {
+        self.opposite_pairs.get_or_init(|| {
+            // (edge, apex) for every corner of every non-degenerate face.
+            let mut apexes: Vec<([u32; 2], u32)> = self
+                .faces
+                .iter()
+                .filter(|[a, b, c]| a != b && b != c && c != a)
+                .flat_map(|&[a, b, c]| [([a, b], c), ([b, c], a), ([c, a], b)])
+                .map(|([a, b], apex)| ([a.min(b), a.max(b)], apex))
+                .collect();
+            apexes.sort_unstable();
+            let mut pairs: Vec<[u32; 2]> = apexes
+                .windows(2)
+                .filter(|w| w[0].0 == w[1].0 && w[0].1 != w[1].1)
+                .map(|w| [w[0].1.min(w[1].1), w[0].1.max(w[1].1)])
+                .filter(|&[c, d]| self.neighbors(c as usize).binary_search(&d).is_err())
+                .collect();
+            pairs.sort_unstable();
+            pairs.dedup();
+            pairs
+        })
+    }
+
+    /// Number of connected components of the edge graph, counting isolated vertices.
+    pub fn component_count(&self) -> usize {
+        let mut seen = vec![false; self.vertex_count];
+        let mut stack = Vec::new();
+        let mut components = 0;
+        for start in 0..self.vertex_count {
+            if seen[start] {
+                continue;
+            }
+            components += 1;
+            seen[start] = true;
+            stack.push(start);
+            while let Some(v) = stack.pop() {
+                for &n in self.neighbors(v) {
+                    if !seen[n as usize] {
+                        seen[n as usize] = true;
+                        stack.push(n as usize);
+                    }
+                }
+            }
+        }
+        components
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tetrahedron_has_six_edges_and_three_neighbours_each() {
+        let t = Topology::new(vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], 4).unwrap();
+        assert_eq!(t.edges().len(), 6);
+        for v in 0..4 {
+            assert_eq!(t.neighbors(v).len(), 3);
+            for (&n, &e) in t.neighbors(v).iter().zip(t.neighbor_edges(v)) {
+                let [a, b] = t.edges()[e as usize];
+                assert!((a == v as u32 && b == n) || (b == v as u32 && a == n));
+            }
+        }
+        // Every edge of a tetrahedron is an edge already: no opposite pairs.
+        assert!(t.opposite_pairs().is_empty());
+        assert_eq!(t.component_count(), 1);
+    }
+
+    #[test]
+    fn out_of_range_face_is_named() {
+        let err = Topology::new(vec![[0, 1, 2], [0, 2, 7]], 3).unwrap_err();
+        assert_eq!(
+            err,
+            MeshProblem::FaceIndexOutOfRange {
+                face: 1,
+                index: 7,
+                vertex_count: 3
+            }
+        );
+    }
+
+    #[test]
+    fn no_faces_is_an_error() {
+        assert_eq!(Topology::new(vec![], 3).unwrap_err(), MeshProblem::NoFaces);
+    }
+
+    #[test]
+    fn isolated_vertices_are_components() {
+        let t = Topology::new(vec![[0, 1, 2]], 5).unwrap();
+        assert_eq!(t.component_count(), 3);
+        assert!(t.neighbors(4).is_empty());
+    }
+}
