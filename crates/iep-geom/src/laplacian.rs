@@ -6,9 +6,10 @@
 //! positive semi-definite stiffness matrix.
 
 use glam::DVec3;
-use sprs::{CsMat, TriMat};
+use sprs::CsMat;
 
 use crate::mesh::Mesh;
+use crate::topology::Topology;
 
 /// The graph (uniform, "umbrella") Laplacian: `w_ij = 1` for every edge.
 ///
@@ -22,12 +23,7 @@ use crate::mesh::Mesh;
 /// ```
 pub fn uniform_laplacian(mesh: &Mesh) -> CsMat<f64> {
     let topology = mesh.topology();
-    let n = mesh.vertex_count();
-    let mut triplets = TriMat::with_capacity((n, n), n + 2 * topology.edges().len());
-    for &[a, b] in topology.edges() {
-        add_edge_weight(&mut triplets, a as usize, b as usize, 1.0);
-    }
-    finish(triplets, n)
+    from_edge_weights(topology, &vec![1.0; topology.edges().len()])
 }
 
 /// The cotangent Laplacian: `w_ij = (cot α_ij + cot β_ij) / 2`, with `α, β` the angles opposite
@@ -43,9 +39,9 @@ pub fn uniform_laplacian(mesh: &Mesh) -> CsMat<f64> {
 /// assert!(l.get(1, 2).unwrap().abs() < 1e-12); // ½ cot 90°
 /// ```
 pub fn cotan_laplacian(mesh: &Mesh) -> CsMat<f64> {
-    let n = mesh.vertex_count();
+    let topology = mesh.topology();
     let p = mesh.positions();
-    let mut triplets = TriMat::with_capacity((n, n), n + 6 * mesh.face_count());
+    let mut weights = vec![0.0f64; topology.edges().len()];
     for &face in mesh.faces() {
         let corners = face.map(|i| p[i as usize].as_dvec3());
         let twice_area = (corners[1] - corners[0])
@@ -57,11 +53,10 @@ pub fn cotan_laplacian(mesh: &Mesh) -> CsMat<f64> {
         for apex in 0..3 {
             let (i, j) = ((apex + 1) % 3, (apex + 2) % 3);
             let (u, v) = (corners[i] - corners[apex], corners[j] - corners[apex]);
-            let cot = u.dot(v) / twice_area;
-            add_edge_weight(&mut triplets, face[i] as usize, face[j] as usize, cot / 2.0);
+            weights[edge_index(topology, face[i], face[j])] += u.dot(v) / twice_area / 2.0;
         }
     }
-    finish(triplets, n)
+    from_edge_weights(topology, &weights)
 }
 
 /// The lumped (barycentric) mass matrix: diagonal, `M_ii` = a third of the area of the faces
@@ -87,19 +82,49 @@ pub fn mass_matrix(mesh: &Mesh) -> CsMat<f64> {
     CsMat::new((n, n), (0..=n).collect(), (0..n).collect(), mass)
 }
 
-fn add_edge_weight(triplets: &mut TriMat<f64>, i: usize, j: usize, w: f64) {
-    triplets.add_triplet(i, j, w);
-    triplets.add_triplet(j, i, w);
-    triplets.add_triplet(i, i, -w);
-    triplets.add_triplet(j, j, -w);
+/// The index in [`Topology::edges`] of the edge `a`–`b` (which must exist).
+fn edge_index(topology: &Topology, a: u32, b: u32) -> usize {
+    let row = topology.neighbors(a as usize);
+    let slot = row
+        .binary_search(&b)
+        .expect("face edges are in the topology");
+    topology.neighbor_edges(a as usize)[slot] as usize
 }
 
-/// Sums duplicate triplets into CSR, with an explicit (possibly zero) diagonal on every row.
-fn finish(mut triplets: TriMat<f64>, n: usize) -> CsMat<f64> {
-    for i in 0..n {
-        triplets.add_triplet(i, i, 0.0);
+/// The Laplacian with off-diagonal `w_e` on both entries of each edge `e` and `-Σ w` on the
+/// diagonal, written straight into CSR from the topology's sorted adjacency.
+fn from_edge_weights(topology: &Topology, weights: &[f64]) -> CsMat<f64> {
+    let n = topology.vertex_count();
+    let nnz = n + 2 * topology.edges().len();
+    let (mut indptr, mut indices, mut data) = (
+        Vec::with_capacity(n + 1),
+        Vec::with_capacity(nnz),
+        Vec::with_capacity(nnz),
+    );
+    indptr.push(0);
+    for v in 0..n {
+        let ring = topology.neighbors(v);
+        let row_weights = topology
+            .neighbor_edges(v)
+            .iter()
+            .map(|&e| weights[e as usize]);
+        let diagonal = -row_weights.clone().sum::<f64>();
+        // Neighbours are ascending: the diagonal goes before the first larger one.
+        let split = ring.partition_point(|&u| (u as usize) < v);
+        let entries = ring.iter().map(|&u| u as usize).zip(row_weights);
+        for (column, w) in entries.clone().take(split) {
+            indices.push(column);
+            data.push(w);
+        }
+        indices.push(v);
+        data.push(diagonal);
+        for (column, w) in entries.skip(split) {
+            indices.push(column);
+            data.push(w);
+        }
+        indptr.push(indices.len());
     }
-    triplets.to_csr()
+    CsMat::new((n, n), indptr, indices, data)
 }
 
 #[cfg(test)]

@@ -4,8 +4,8 @@
 //!
 //! Distances are `f32`; unreachable vertices are at `f32::INFINITY`, never NaN.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
+mod dijkstra;
+mod sweep;
 
 use rayon::prelude::*;
 use sprs::CsMat;
@@ -13,6 +13,7 @@ use sprs::CsMat;
 use crate::error::{GeomError, Result};
 use crate::mesh::Mesh;
 use crate::topology::Topology;
+use dijkstra::{Csr, Dijkstra, NO_PARENT};
 
 /// The paper's patch size k.
 pub const DEFAULT_PATCH_SIZE: usize = 300;
@@ -160,7 +161,7 @@ impl GeodesicGraph {
     pub fn single_source(&self, source: u32) -> Result<Vec<f32>> {
         self.check_vertex(source)?;
         let mut dist = vec![f32::INFINITY; self.vertex_count()];
-        Dijkstra::default().run(&self.graph, source, &mut dist, None, |_, _| true);
+        Dijkstra::default().run(&self.graph, source, &mut dist, None, |_| true);
         Ok(dist)
     }
 
@@ -186,7 +187,7 @@ impl GeodesicGraph {
         }
         let mut dist = vec![f32::INFINITY; self.vertex_count()];
         let mut order = Vec::with_capacity(k);
-        Dijkstra::default().run(&self.graph, seed, &mut dist, None, |v, _| {
+        Dijkstra::default().run(&self.graph, seed, &mut dist, None, |v| {
             order.push(v);
             order.len() < k
         });
@@ -204,7 +205,7 @@ impl GeodesicGraph {
     /// sources in parallel. Entries follow `patch`'s order.
     pub fn patch_geodesics(&self, patch: &[u32]) -> Result<DistanceMatrix> {
         let local = self.induced(patch)?;
-        Ok(local.graph.all_pairs())
+        Ok(sweep::all_pairs(&local.graph))
     }
 
     /// The regional geodesics of IEP-GAN: for each seed, its `k` nearest vertices and their
@@ -220,7 +221,7 @@ impl GeodesicGraph {
             .collect::<Result<_>>()?;
         let matrices: Vec<DistanceMatrix> = locals
             .par_iter()
-            .map(|local| local.graph.all_pairs())
+            .map(|local| sweep::all_pairs(&local.graph))
             .collect();
         Ok(patches
             .into_iter()
@@ -244,7 +245,7 @@ impl GeodesicGraph {
                 budget_bytes,
             });
         }
-        Ok(self.graph.all_pairs())
+        Ok(sweep::all_pairs(&self.graph))
     }
 
     /// The shortest paths between every pair of `patch` (inside its induced subgraph) as a
@@ -272,7 +273,7 @@ impl GeodesicGraph {
                 |(dijkstra, dist, parent), i| {
                     dist.fill(f32::INFINITY);
                     parent.fill(NO_PARENT);
-                    dijkstra.run(&local.graph, i as u32, dist, Some(parent), |_, _| true);
+                    dijkstra.run(&local.graph, i as u32, dist, Some(parent), |_| true);
                     let mut rows = SourceRows::default();
                     for (j, d) in dist.iter().enumerate().skip(i + 1) {
                         let start = rows.columns.len();
@@ -348,11 +349,7 @@ impl GeodesicGraph {
             offsets.push(targets.len() as u32);
         }
         Ok(LocalGraph {
-            graph: Csr {
-                offsets,
-                targets,
-                weights,
-            },
+            graph: Csr::new(offsets, targets, weights),
             link_ids,
         })
     }
@@ -366,131 +363,9 @@ struct SourceRows {
     columns: Vec<u32>,
 }
 
-/// "No parent": the source, or a vertex not reached.
-const NO_PARENT: u32 = u32::MAX;
-
-/// A compact weighted adjacency: the rows of `targets` / `weights` between `offsets`.
-#[derive(Debug, Clone)]
-struct Csr {
-    offsets: Vec<u32>,
-    targets: Vec<u32>,
-    weights: Vec<f32>,
-}
-
 struct LocalGraph {
     graph: Csr,
     link_ids: Vec<u32>,
-}
-
-impl Csr {
-    /// Both directions of every link; returns the graph and each entry's link index.
-    fn from_links(n: usize, links: &[[u32; 2]], lengths: &[f32]) -> (Self, Vec<u32>) {
-        let mut offsets = vec![0u32; n + 1];
-        for &[a, b] in links {
-            offsets[a as usize + 1] += 1;
-            offsets[b as usize + 1] += 1;
-        }
-        for v in 0..n {
-            offsets[v + 1] += offsets[v];
-        }
-        let mut fill: Vec<u32> = offsets[..n].to_vec();
-        let total = offsets[n] as usize;
-        let (mut targets, mut weights, mut link_ids) =
-            (vec![0u32; total], vec![0f32; total], vec![0u32; total]);
-        for (id, (&[a, b], &w)) in links.iter().zip(lengths).enumerate() {
-            for (from, to) in [(a, b), (b, a)] {
-                let slot = fill[from as usize] as usize;
-                targets[slot] = to;
-                weights[slot] = w;
-                link_ids[slot] = id as u32;
-                fill[from as usize] += 1;
-            }
-        }
-        (
-            Self {
-                offsets,
-                targets,
-                weights,
-            },
-            link_ids,
-        )
-    }
-
-    fn vertex_count(&self) -> usize {
-        self.offsets.len() - 1
-    }
-
-    fn range(&self, v: u32) -> std::ops::Range<usize> {
-        self.offsets[v as usize] as usize..self.offsets[v as usize + 1] as usize
-    }
-
-    /// The vertex whose row holds entry `slot` (binary search over the offsets).
-    fn source_of(&self, slot: usize) -> u32 {
-        (self.offsets.partition_point(|&o| o as usize <= slot) - 1) as u32
-    }
-
-    /// Dense all-pairs, one Dijkstra per row in parallel, written straight into the rows.
-    fn all_pairs(&self) -> DistanceMatrix {
-        let n = self.vertex_count();
-        let mut data = vec![f32::INFINITY; n * n];
-        if n > 0 {
-            data.par_chunks_mut(n).enumerate().for_each_init(
-                Dijkstra::default,
-                |dijkstra, (source, row)| {
-                    dijkstra.run(self, source as u32, row, None, |_, _| true);
-                },
-            );
-        }
-        DistanceMatrix { size: n, data }
-    }
-}
-
-/// Reusable Dijkstra state: a min-heap of `(distance bits << 32) | vertex` keys. Non-negative
-/// `f32` distances order like their bit patterns, so one `u64` compare orders the heap.
-#[derive(Default)]
-struct Dijkstra {
-    heap: BinaryHeap<Reverse<u64>>,
-}
-
-impl Dijkstra {
-    /// Runs from `source` over `graph`, writing distances into `dist` (which must be all
-    /// `INFINITY`). `on_settle(v, d)` is called as each vertex's distance becomes final; the
-    /// search stops when it returns false. With `parent`, each reached vertex records the CSR
-    /// slot of the entry it was reached through.
-    fn run(
-        &mut self,
-        graph: &Csr,
-        source: u32,
-        dist: &mut [f32],
-        mut parent: Option<&mut [u32]>,
-        mut on_settle: impl FnMut(u32, f32) -> bool,
-    ) {
-        let key = |d: f32, v: u32| Reverse((u64::from(d.to_bits()) << 32) | u64::from(v));
-        self.heap.clear();
-        dist[source as usize] = 0.0;
-        self.heap.push(key(0.0, source));
-        while let Some(Reverse(top)) = self.heap.pop() {
-            let v = top as u32;
-            let d = f32::from_bits((top >> 32) as u32);
-            if d > dist[v as usize] {
-                continue; // a stale entry
-            }
-            if !on_settle(v, d) {
-                break;
-            }
-            for slot in graph.range(v) {
-                let u = graph.targets[slot];
-                let candidate = d + graph.weights[slot];
-                if candidate < dist[u as usize] {
-                    dist[u as usize] = candidate;
-                    if let Some(parent) = parent.as_deref_mut() {
-                        parent[u as usize] = slot as u32;
-                    }
-                    self.heap.push(key(candidate, u));
-                }
-            }
-        }
-    }
 }
 
 #[cfg(test)]
