@@ -71,6 +71,9 @@ fn geodesics(c: &mut Criterion) {
 fn laplacians(c: &mut Criterion) {
     let mesh = body();
     let mut group = c.benchmark_group("laplacian");
+    group.bench_function("topology", |b| {
+        b.iter(|| Mesh::new(mesh.positions().to_vec(), mesh.faces().to_vec()).unwrap())
+    });
     group.bench_function("uniform", |b| b.iter(|| uniform_laplacian(&mesh)));
     group.bench_function("cotangent", |b| b.iter(|| cotan_laplacian(&mesh)));
     group.bench_function("mass", |b| b.iter(|| mass_matrix(&mesh)));

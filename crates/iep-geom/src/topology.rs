@@ -52,15 +52,7 @@ impl Topology {
                 });
             }
         }
-        let mut edges: Vec<[u32; 2]> = faces
-            .iter()
-            .flat_map(|&[a, b, c]| [[a, b], [b, c], [c, a]])
-            .filter(|[a, b]| a != b)
-            .map(|[a, b]| [a.min(b), a.max(b)])
-            .collect();
-        edges.sort_unstable();
-        edges.dedup();
-
+        let edges = unique_edges(&faces, vertex_count);
         let mut degree = vec![0u32; vertex_count + 1];
         for &[a, b] in &edges {
             degree[a as usize + 1] += 1;
@@ -73,8 +65,9 @@ impl Topology {
         let mut fill = offsets.clone();
         let mut neighbors = vec![0u32; edges.len() * 2];
         let mut neighbor_edges = vec![0u32; edges.len() * 2];
-        // Edges are sorted by (a, b): visiting them in order fills every row in ascending
-        // neighbour order for the `a` side; rows are sorted below for the `b` side.
+        // Visiting edges in (a, b) order fills every row already sorted: row v receives its
+        // smaller neighbours (edges (x, v), x ascending) before its larger ones (edges (v, y),
+        // y ascending), since every edge starting at x < v comes before those starting at v.
         for (e, &[a, b]) in edges.iter().enumerate() {
             for (from, to) in [(a, b), (b, a)] {
                 let slot = fill[from as usize] as usize;
@@ -83,19 +76,10 @@ impl Topology {
                 fill[from as usize] += 1;
             }
         }
-        for v in 0..vertex_count {
-            let (start, end) = (offsets[v] as usize, offsets[v + 1] as usize);
-            let mut row: Vec<(u32, u32)> = neighbors[start..end]
-                .iter()
-                .copied()
-                .zip(neighbor_edges[start..end].iter().copied())
-                .collect();
-            row.sort_unstable();
-            for (slot, (n, e)) in row.into_iter().enumerate() {
-                neighbors[start + slot] = n;
-                neighbor_edges[start + slot] = e;
-            }
-        }
+        debug_assert!((0..vertex_count).all(|v| {
+            let row = &neighbors[offsets[v] as usize..offsets[v + 1] as usize];
+            row.windows(2).all(|w| w[0] < w[1])
+        }));
         Ok(Self {
             vertex_count,
             faces,
@@ -192,6 +176,45 @@ impl Topology {
         }
         components
     }
+}
+
+/// The unique edges `[a, b]`, `a < b`, in lexicographic order, in O(faces): each face edge is
+/// bucketed under its smaller end (a counting sort), then each small bucket is sorted and
+/// deduplicated in place.
+fn unique_edges(faces: &[[u32; 3]], vertex_count: usize) -> Vec<[u32; 2]> {
+    let half_edges = || {
+        faces
+            .iter()
+            .flat_map(|&[a, b, c]| [[a, b], [b, c], [c, a]])
+            .filter(|[a, b]| a != b)
+            .map(|[a, b]| (a.min(b), a.max(b)))
+    };
+    let mut start = vec![0usize; vertex_count + 1];
+    for (lo, _) in half_edges() {
+        start[lo as usize + 1] += 1;
+    }
+    for v in 0..vertex_count {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut larger = vec![0u32; start[vertex_count]];
+    for (lo, hi) in half_edges() {
+        larger[fill[lo as usize]] = hi;
+        fill[lo as usize] += 1;
+    }
+    let mut edges = Vec::with_capacity(larger.len() / 2 + 1);
+    for lo in 0..vertex_count {
+        let bucket = &mut larger[start[lo]..start[lo + 1]];
+        bucket.sort_unstable();
+        let mut previous = None;
+        for &hi in bucket.iter() {
+            if previous != Some(hi) {
+                edges.push([lo as u32, hi]);
+                previous = Some(hi);
+            }
+        }
+    }
+    edges
 }
 
 #[cfg(test)]

@@ -205,24 +205,23 @@ impl GeodesicGraph {
     /// sources in parallel. Entries follow `patch`'s order.
     pub fn patch_geodesics(&self, patch: &[u32]) -> Result<DistanceMatrix> {
         let local = self.induced(patch)?;
-        Ok(sweep::all_pairs(&local.graph))
+        Ok(sweep::all_pairs(&[&local.graph]).remove(0))
     }
 
     /// The regional geodesics of IEP-GAN: for each seed, its `k` nearest vertices and their
     /// all-pairs distances inside the patch. All patches' sources run in parallel.
     pub fn regional(&self, seeds: &[u32], k: usize) -> Result<Vec<Patch>> {
+        // Each `nearest` settles only k vertices: cheaper run here than handed to threads.
         let patches: Vec<Vec<u32>> = seeds
-            .par_iter()
+            .iter()
             .map(|&seed| self.nearest(seed, k))
             .collect::<Result<_>>()?;
         let locals: Vec<LocalGraph> = patches
             .iter()
             .map(|patch| self.induced(patch))
             .collect::<Result<_>>()?;
-        let matrices: Vec<DistanceMatrix> = locals
-            .par_iter()
-            .map(|local| sweep::all_pairs(&local.graph))
-            .collect();
+        let graphs: Vec<&Csr> = locals.iter().map(|local| &local.graph).collect();
+        let matrices = sweep::all_pairs(&graphs);
         Ok(patches
             .into_iter()
             .zip(matrices)
@@ -245,7 +244,7 @@ impl GeodesicGraph {
                 budget_bytes,
             });
         }
-        Ok(sweep::all_pairs(&self.graph))
+        Ok(sweep::all_pairs(&[&self.graph]).remove(0))
     }
 
     /// The shortest paths between every pair of `patch` (inside its induced subgraph) as a

@@ -20,26 +20,38 @@ use super::dijkstra::{Csr, Dijkstra};
 /// Sources per batch.
 const LANES: usize = 16;
 
-/// All-pairs distances of `graph` (`INFINITY` where unreachable), batches in parallel.
-pub(super) fn all_pairs(graph: &Csr) -> DistanceMatrix {
-    let n = graph.vertex_count();
-    let mut data = vec![f32::INFINITY; n * n];
-    if n > 0 {
-        let sweep = SweepGraph::new(graph);
-        data.par_chunks_mut(LANES * n)
-            .enumerate()
-            .for_each(|(batch, rows)| {
-                let first = batch * LANES;
-                let sources: Vec<u32> = (first as u32..(first + rows.len() / n) as u32).collect();
-                let labels = sweep.distances(&sources);
-                for (lane, row) in rows.chunks_mut(n).enumerate() {
-                    for (out, &p) in row.iter_mut().zip(&sweep.position) {
-                        *out = labels[p as usize][lane];
-                    }
-                }
-            });
+/// All-pairs distances of each graph (`INFINITY` where unreachable). Every batch of every
+/// graph runs in one flat parallel loop: one wake-up of the thread pool, however many graphs.
+pub(super) fn all_pairs(graphs: &[&Csr]) -> Vec<DistanceMatrix> {
+    let sweeps: Vec<SweepGraph> = graphs.iter().map(|g| SweepGraph::new(g)).collect();
+    let mut matrices: Vec<DistanceMatrix> = sweeps
+        .iter()
+        .map(|s| DistanceMatrix {
+            size: s.position.len(),
+            data: vec![f32::INFINITY; s.position.len() * s.position.len()],
+        })
+        .collect();
+    let mut batches: Vec<(&SweepGraph, usize, &mut [f32])> = Vec::new();
+    for (sweep, matrix) in sweeps.iter().zip(&mut matrices) {
+        let n = matrix.size;
+        if n == 0 {
+            continue;
+        }
+        for (batch, rows) in matrix.data.chunks_mut(LANES * n).enumerate() {
+            batches.push((sweep, batch * LANES, rows));
+        }
     }
-    DistanceMatrix { size: n, data }
+    batches.into_par_iter().for_each(|(sweep, first, rows)| {
+        let n = sweep.position.len();
+        let sources: Vec<u32> = (first as u32..(first + rows.len() / n) as u32).collect();
+        let labels = sweep.distances(&sources);
+        for (lane, row) in rows.chunks_mut(n).enumerate() {
+            for (out, &p) in row.iter_mut().zip(&sweep.position) {
+                *out = labels[p as usize][lane];
+            }
+        }
+    });
+    matrices
 }
 
 /// A graph renumbered in onion order for sweeping.

@@ -1,0 +1,304 @@
+"""The iep_geom binding: every function against closed-form cases and independent scipy/numpy
+computations (which would catch a wrong binding as well as wrong Rust)."""
+
+from pathlib import Path
+
+import iep_geom
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from conftest import edge_graph, grid
+from scipy.sparse.csgraph import dijkstra as scipy_dijkstra
+
+
+def right_triangle() -> tuple[np.ndarray, np.ndarray]:
+    return np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32), np.array([[0, 1, 2]])
+
+
+# --- IO -------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("ext", ["obj", "ply"])
+def test_save_and_load_round_trip(tmp_path: Path, body, ext: str) -> None:
+    v, f = body
+    path = tmp_path / f"body.{ext}"
+    iep_geom.save_mesh(path, v, f)
+    v2, f2 = iep_geom.load_mesh(path)
+    assert v2.dtype == np.float32 and f2.dtype == np.int64
+    np.testing.assert_array_equal(v2, v)
+    np.testing.assert_array_equal(f2, f)
+
+
+def test_load_keeps_vertex_order_and_unreferenced_vertices(tmp_path: Path) -> None:
+    path = tmp_path / "m.obj"
+    path.write_text("v 0 0 0\nv 9 9 9\nv 1 0 0\nv 0 1 0\nf 4 1 3\n")
+    v, f = iep_geom.load_mesh(path)
+    assert v.shape == (4, 3) and v[1].tolist() == [9, 9, 9]
+    assert f.tolist() == [[3, 0, 2]]
+    assert iep_geom.validate(v, f)["unreferenced_vertices"].tolist() == [1]
+
+
+def test_load_errors_name_the_file_and_line(tmp_path: Path) -> None:
+    with pytest.raises(OSError, match=r"missing\.obj"):
+        iep_geom.load_mesh(tmp_path / "missing.obj")
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(ValueError, match=r"bad\.obj, line 2"):
+        iep_geom.load_mesh(bad)
+
+
+def test_save_into_missing_folder_is_an_os_error(tmp_path: Path) -> None:
+    v, f = right_triangle()
+    with pytest.raises(OSError):
+        iep_geom.save_mesh(tmp_path / "no" / "such" / "dir.obj", v, f)
+
+
+def test_bad_arrays_are_value_errors_naming_the_element() -> None:
+    v, f = right_triangle()
+    with pytest.raises(ValueError, match="face 0 refers to vertex 5"):
+        iep_geom.uniform_laplacian(v, np.array([[0, 1, 5]]))
+    with pytest.raises(ValueError, match="face 0 has an invalid vertex index -1"):
+        iep_geom.uniform_laplacian(v, np.array([[0, 1, -1]]))
+    v_nan = v.copy()
+    v_nan[2, 1] = np.nan
+    with pytest.raises(ValueError, match="vertex 2"):
+        iep_geom.mass_matrix(v_nan, f)
+    with pytest.raises(ValueError, match=r"shape \(n, 3\)"):
+        iep_geom.mass_matrix(v[:, :2], f)
+    with pytest.raises(ValueError, match="no faces"):
+        iep_geom.mass_matrix(v, np.zeros((0, 3), np.int64))
+
+
+def test_validate_reports_what_it_finds(body) -> None:
+    report = iep_geom.validate(*body)
+    assert report["closed_manifold"] and report["components"] == 1
+    v, f = grid(3, 3)
+    report = iep_geom.validate(v, f)
+    assert report["boundary_edges"] == 12 and not report["closed_manifold"]
+
+
+# --- Laplacians -----------------------------------------------------------------------------
+
+
+def test_uniform_laplacian_is_adjacency_minus_degree(body) -> None:
+    v, f = body
+    graph, _ = edge_graph(v, f)
+    adjacency = ((graph + graph.T) > 0).astype(np.float64)
+    expected = adjacency - sp.diags(np.asarray(adjacency.sum(axis=1)).ravel())
+    got = iep_geom.uniform_laplacian(v, f)
+    assert isinstance(got, sp.csr_matrix)
+    assert abs(got - expected).max() == 0
+
+
+def test_cotan_laplacian_closed_forms_and_structure(body) -> None:
+    v, f = right_triangle()
+    lap = iep_geom.cotan_laplacian(v, f).toarray()
+    # The right angle at vertex 0 faces edge 1–2 (cot 90° = 0); the 45° angles face the others.
+    np.testing.assert_allclose(lap[0, 1], 0.5, atol=1e-12)
+    np.testing.assert_allclose(lap[1, 2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(lap.sum(axis=1), 0.0, atol=1e-12)
+
+    lap = iep_geom.cotan_laplacian(*body)
+    assert abs(lap - lap.T).max() < 1e-12
+    np.testing.assert_allclose(np.asarray(lap.sum(axis=1)).ravel(), 0.0, atol=1e-9)
+    x = np.random.default_rng(0).standard_normal((len(body[0]), 4))
+    assert np.all(np.einsum("ij,ij->j", x, lap @ x) <= 1e-9)  # negative semi-definite
+
+
+def test_cotan_laplacian_reproduces_linear_functions_on_a_grid() -> None:
+    v, f = grid(6, 5, 0.3)
+    values = 2.0 * v[:, 0] - 3.0 * v[:, 1] + 1.0
+    lf = iep_geom.cotan_laplacian(v, f) @ values
+    interior = (v[:, 0] > 0) & (v[:, 0] < v[:, 0].max()) & (v[:, 1] > 0) & (v[:, 1] < v[:, 1].max())
+    np.testing.assert_allclose(lf[interior], 0.0, atol=1e-6)
+
+
+def test_mass_matrix_is_diagonal_and_sums_to_the_area() -> None:
+    v, f = grid(4, 3, 0.5)
+    mass = iep_geom.mass_matrix(v, f)
+    assert mass.nnz == len(v)
+    np.testing.assert_allclose(mass.sum(), 2.0 * 1.5, rtol=1e-6)
+    # Vertex 0 is a corner of both triangles of the first cell, each of area 0.125.
+    assert mass[0, 0] == pytest.approx(2 * 0.125 / 3)
+
+
+# --- smoothing and ranking ------------------------------------------------------------------
+
+
+def test_smooth_one_step_closed_form() -> None:
+    v, f = grid(2, 2)
+    v[4, 2] = 1.0  # lift the centre; its neighbours lie in the plane
+    smoothed = iep_geom.smooth(v, f, 1)
+    assert smoothed[4, 2] == pytest.approx(0.5)
+    assert iep_geom.smooth(v, f, 1, lam=0.25)[4, 2] == pytest.approx(0.75)
+    np.testing.assert_array_equal(iep_geom.smooth(v, f, 0), v)
+
+
+def test_smoothing_group_is_seeded_and_matches_smooth(body) -> None:
+    v, f = body
+    iterations, copies = iep_geom.smoothing_group(v, f, 3, 7)
+    assert copies.shape == (3, len(v), 3)
+    assert np.all((iterations >= 1) & (iterations <= 100))
+    for it, copy in zip(iterations, copies, strict=True):
+        np.testing.assert_array_equal(copy, iep_geom.smooth(v, f, int(it)))
+    again, _ = iep_geom.smoothing_group(v, f, 3, 7)
+    np.testing.assert_array_equal(again, iterations)
+
+
+def test_distortion_ranking_matches_the_paper_formula(body) -> None:
+    v, f = body
+    _, e = edge_graph(v, f)
+    squared = np.sum((v[e[:, 0]].astype(np.float64) - v[e[:, 1]]) ** 2, axis=1)
+    expected = np.bincount(e[:, 0], squared, len(v)) + np.bincount(e[:, 1], squared, len(v))
+    np.testing.assert_allclose(iep_geom.distortion_ranking(v, f), expected, rtol=1e-5)
+
+
+def test_distortion_ranking_pair(body) -> None:
+    v, f = body
+    rotation = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]], np.float32)
+    assert iep_geom.distortion_ranking_pair(v, v @ rotation.T + 1, f).max() < 1e-9
+    pulled = v.copy()
+    pulled[123] += np.float32([0.05, 0.0, 0.0])
+    scores = iep_geom.distortion_ranking_pair(v, pulled, f)
+    assert iep_geom.top_n(scores, 1).tolist() == [123]
+    with pytest.raises(ValueError, match="topology"):
+        iep_geom.distortion_ranking_pair(v, v[:-1], f)
+
+
+def test_top_n() -> None:
+    assert iep_geom.top_n(np.array([0.5, 3.0, 1.0, 3.0]), 3).tolist() == [1, 3, 2]
+
+
+# --- geodesics ------------------------------------------------------------------------------
+
+
+def test_edges_are_the_unique_sorted_edges(body) -> None:
+    v, f = body
+    _, expected = edge_graph(v, f)
+    np.testing.assert_array_equal(iep_geom.edges(f), expected)
+    extended = iep_geom.edges(f, "edges+opposite")
+    np.testing.assert_array_equal(extended[: len(expected)], expected)
+    assert len(extended) > len(expected)
+    with pytest.raises(ValueError, match="connectivity"):
+        iep_geom.edges(f, "geodesic")
+
+
+def test_dijkstra_matches_scipy(body) -> None:
+    v, f = body
+    graph, _ = edge_graph(v, f)
+    expected = scipy_dijkstra(graph, directed=False, indices=17)
+    np.testing.assert_allclose(iep_geom.dijkstra(v, f, 17), expected, rtol=1e-5, atol=1e-7)
+
+
+def test_dijkstra_on_a_grid_and_disconnected_meshes() -> None:
+    v, f = grid(4, 4)
+    d = iep_geom.dijkstra(v, f, 0)
+    assert d[4] == 4.0 and d[24] == pytest.approx(4 * np.sqrt(2))
+    two = np.concatenate([v, v + 10]), np.concatenate([f, f + len(v)])
+    d = iep_geom.dijkstra(*two, 0)
+    assert np.all(np.isinf(d[len(v) :])) and not np.any(np.isnan(d))
+    with pytest.raises(ValueError, match="reachable"):
+        iep_geom.patch(*two, 0, len(v) + 1)
+    with pytest.raises(ValueError, match="out of range"):
+        iep_geom.dijkstra(v, f, 10_000)
+
+
+def test_patch_is_the_k_nearest(body) -> None:
+    v, f = body
+    graph, _ = edge_graph(v, f)
+    d = scipy_dijkstra(graph, directed=False, indices=42)
+    patch = iep_geom.patch(v, f, 42, 300)
+    assert patch[0] == 42 and len(set(patch.tolist())) == 300
+    np.testing.assert_array_less(d[patch].max(), np.sort(d)[300] + 1e-6)
+    assert np.all(np.diff(d[patch]) >= -1e-6)
+
+
+def test_patch_geodesics_match_scipy_on_the_induced_subgraph(body) -> None:
+    v, f = body
+    graph, _ = edge_graph(v, f)
+    symmetric = graph + graph.T
+    patches = iep_geom.patch_geodesics(v, f, np.array([5, 4000]), 300)
+    assert len(patches) == 2
+    for seed, (vertices, distances) in zip([5, 4000], patches, strict=True):
+        assert vertices[0] == seed and distances.shape == (300, 300)
+        sub = symmetric[vertices][:, vertices]
+        expected = scipy_dijkstra(sub, directed=False)
+        np.testing.assert_allclose(distances, expected, rtol=1e-5, atol=1e-6)
+
+
+def test_all_pairs_matches_scipy_and_respects_the_budget() -> None:
+    v, f = grid(12, 9, 0.1)
+    v[:, 2] = np.sin(v[:, 0] * 7) * 0.05  # not flat, so that paths are not all ties
+    graph, _ = edge_graph(v, f)
+    expected = scipy_dijkstra(graph, directed=False)
+    for mode in ["edges", "edges+opposite"]:
+        got = iep_geom.all_pairs_geodesics(v, f, connectivity=mode)
+        np.testing.assert_allclose(got, got.T, rtol=1e-5, atol=1e-6)
+        if mode == "edges":
+            np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-6)
+        else:  # more links can only shorten paths
+            assert np.all(got <= expected + 1e-6) and np.any(got < expected - 1e-4)
+    with pytest.raises(ValueError, match="budget"):
+        iep_geom.all_pairs_geodesics(v, f, budget_bytes=1000)
+
+
+@pytest.mark.parametrize("mode", ["edges", "edges+opposite"])
+def test_path_incidence_gives_the_patch_distances(body, mode: str) -> None:
+    v, f = body
+    graph = iep_geom.GeodesicGraph(v, f, mode)
+    patch = graph.patch(900, 80)
+    ((vertices, distances),) = graph.patch_geodesics(np.array([900]), 80)
+    np.testing.assert_array_equal(vertices, patch)
+    incidence = iep_geom.path_incidence(v, f, patch, connectivity=mode)
+    links = iep_geom.edges(f, mode)
+    assert incidence.shape == (80 * 79 // 2, len(links)) == (80 * 79 // 2, graph.link_count)
+    lengths = np.linalg.norm(v[links[:, 0]] - v[links[:, 1]], axis=1)
+    i, j = np.triu_indices(80, 1)
+    np.testing.assert_allclose(incidence @ lengths, distances[i, j], rtol=1e-5, atol=1e-6)
+    # On another pose of the same topology, the same paths give that pose's lengths.
+    stretched = v * np.float32([1.0, 1.0, 1.2])
+    lengths2 = np.linalg.norm(stretched[links[:, 0]] - stretched[links[:, 1]], axis=1)
+    assert np.all(incidence @ lengths2 >= incidence @ lengths - 1e-6)
+
+
+def test_geodesic_graph_methods_equal_the_functions(body) -> None:
+    v, f = body
+    graph = iep_geom.GeodesicGraph(v, f)
+    np.testing.assert_array_equal(graph.dijkstra(3), iep_geom.dijkstra(v, f, 3))
+    np.testing.assert_array_equal(graph.patch(3, 50), iep_geom.patch(v, f, 3, 50))
+    assert graph.vertex_count == len(v)
+    np.testing.assert_array_equal(graph.distortion_ranking(), iep_geom.distortion_ranking(v, f))
+    moved = v * 1.5
+    np.testing.assert_array_equal(
+        graph.distortion_ranking(moved), iep_geom.distortion_ranking(moved, f)
+    )
+    np.testing.assert_array_equal(
+        graph.distortion_ranking_pair(v, moved), iep_geom.distortion_ranking_pair(v, moved, f)
+    )
+    with pytest.raises(ValueError, match="topology"):
+        graph.distortion_ranking(v[:10])
+    with pytest.raises(ValueError, match="connectivity"):
+        iep_geom.GeodesicGraph(v, f, "exact")
+
+
+# --- metrics --------------------------------------------------------------------------------
+
+
+def test_geodesic_distortion(body) -> None:
+    v, f = body
+    assert iep_geom.geodesic_distortion(v, v * 1.1, f, 64) == pytest.approx(0.1, abs=1e-4)
+    rotation = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], np.float32)
+    assert iep_geom.geodesic_distortion(v, v @ rotation.T, f, 64) < 1e-5
+    squashed = v * np.float32([1.0, 1.0, 0.5])
+    assert iep_geom.geodesic_distortion(v, squashed, f, 64, seed=3) > 0.05
+
+
+def test_pmd_and_disentanglement_error_closed_form() -> None:
+    a = np.array([[0, 0, 0], [1, 0, 0]], np.float32)
+    b = np.array([[0, 3, 0], [1, 5, 0]], np.float32)
+    # After centring each on its bounding-box centre, b is a with ±1 in y.
+    assert iep_geom.pmd(a, b) == pytest.approx(1.0)
+    assert iep_geom.disentanglement_error(a, b) == pytest.approx(1.0)
+    assert iep_geom.pmd(a, a + 7) == pytest.approx(0.0)
+    with pytest.raises(ValueError, match="vertex i"):
+        iep_geom.pmd(a, b[:1])
