@@ -9,12 +9,12 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum GeomError {
     /// The file could not be opened, read or written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// What the operating system said.
-        source: std::io::Error,
+        /// What the operating system said (part of the message, so not also a `source`).
+        error: std::io::Error,
     },
     /// A line of a text file (OBJ, ASCII PLY) or a PLY header could not be parsed.
     #[error("{}, line {line}: {message}", path.display())]

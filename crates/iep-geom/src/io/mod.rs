@@ -74,9 +74,9 @@ impl MeshFormat {
 }
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> GeomError + '_ {
-    move |source| GeomError::Io {
+    move |error| GeomError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     }
 }
 

@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# One-step, idempotent set-up of a fresh clone (fast when already done):
+#   - the Debian packages the build and the tests need (apt-get, only those missing);
+#   - .venv/ with torch==2.15.0 (the version tch 0.27 expects), python-train (editable, with
+#     its dev tools) and the iep_geom binding (built by maturin);
+#   - .libtorch -> the venv's torch, which .cargo/config.toml points torch-sys at.
+# After it, plain `cargo build`, `cargo test`, `cargo bench` work.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$PWD
+
+say() { printf '\033[1msetup:\033[0m %s\n' "$*"; }
+
+# --- Debian packages -------------------------------------------------------------------------
+# Compilers for torch-sys's C++ shim; Mesa's software Vulkan driver and Xvfb for the viewer.
+packages=(build-essential pkg-config mesa-vulkan-drivers libvulkan1 xvfb)
+missing=()
+for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+    sudo=""
+    [ "$(id -u)" -eq 0 ] || sudo="sudo"
+    say "installing ${missing[*]}"
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends \
+        "${missing[@]}" >/dev/null
+fi
+
+# --- Rust components -------------------------------------------------------------------------
+if command -v rustup >/dev/null; then
+    rustup component list --installed 2>/dev/null | grep -q '^clippy' || rustup component add clippy
+    rustup component list --installed 2>/dev/null | grep -q '^rustfmt' || rustup component add rustfmt
+fi
+
+# --- The virtual environment -----------------------------------------------------------------
+python=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+    say "creating .venv with $($python --version)"
+    "$python" -m venv .venv
+fi
+# Reinstall only when what decides the environment changed.
+stamp=.venv/.iep-setup
+want=$(cat python-train/pyproject.toml crates/iep-geom-py/pyproject.toml scripts/setup.sh | sha256sum)
+if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+    say "installing torch==2.15.0 and python-train[dev] into .venv (about 3 GB the first time)"
+    .venv/bin/python -m pip install -q --upgrade pip
+    .venv/bin/python -m pip install -q -e "python-train[dev]"
+    echo "$want" >"$stamp"
+fi
+
+# --- libtorch for tch ------------------------------------------------------------------------
+torch_dir=$(ls -d .venv/lib/python3*/site-packages/torch | head -n 1)
+[ "$(readlink .libtorch 2>/dev/null)" = "$torch_dir" ] || ln -sfn "$torch_dir" .libtorch
+
+# --- The iep_geom binding --------------------------------------------------------------------
+# Rebuilt when the Rust changed (incremental, a second or two when nothing did).
+say "building the iep_geom binding"
+VIRTUAL_ENV=$root/.venv PATH=$root/.venv/bin:$PATH \
+    maturin develop --release --quiet -m crates/iep-geom-py/Cargo.toml 2>&1 | grep -v '^📦\|^✏️\|^🛠\|^🔗' || true
+.venv/bin/python -c "import iep_geom, torch" || { echo "setup: .venv is broken" >&2; exit 1; }
+say "ready"

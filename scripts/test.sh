@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Every test of the project, Rust and Python, on a fresh clone: set-up, formatting and lints,
+# the Rust test suites (unit, property, doc), the benchmarks once each as a smoke test, and
+# pytest over python-train and the end-to-end tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+
+step() { printf '\n\033[1m== %s\033[0m\n' "$*"; }
+
+step "cargo fmt --check"
+cargo fmt --all --check
+step "cargo clippy -D warnings"
+cargo clippy --workspace --all-targets -- -D warnings
+step "cargo test"
+cargo test --workspace
+step "cargo bench (each benchmark once)"
+cargo bench -p iep-geom --bench geodesic_cost -- --test
+step "ruff"
+.venv/bin/ruff check python-train tests
+.venv/bin/ruff format --check python-train tests
+step "pytest"
+.venv/bin/python -m pytest python-train tests
