@@ -105,6 +105,17 @@ def test_cotan_laplacian_closed_forms_and_structure(body) -> None:
     assert np.all(np.einsum("ij,ij->j", x, lap @ x) <= 1e-9)  # negative semi-definite
 
 
+def test_laplacian_and_mass_match_libigl(body) -> None:
+    """One sign convention with libigl: cotmatrix and barycentric massmatrix, entry for entry."""
+    import igl
+
+    v, f = body
+    v64 = v.astype(np.float64)
+    assert abs(iep_geom.cotan_laplacian(v, f) - igl.cotmatrix(v64, f)).max() < 1e-9
+    igl_mass = igl.massmatrix(v64, f, igl.MASSMATRIX_TYPE_BARYCENTRIC)
+    assert abs(iep_geom.mass_matrix(v, f) - igl_mass).max() < 1e-12
+
+
 def test_cotan_laplacian_reproduces_linear_functions_on_a_grid() -> None:
     v, f = grid(6, 5, 0.3)
     values = 2.0 * v[:, 0] - 3.0 * v[:, 1] + 1.0

@@ -276,6 +276,44 @@ mod tests {
     }
 
     #[test]
+    fn a_two_corner_face_cannot_be_triangulated() {
+        let text = format!("{HEADER}0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 1\n");
+        let err = read_bytes(text.as_bytes()).unwrap_err().to_string();
+        assert!(err.contains("face 0 has 2 corners"), "{err}");
+    }
+
+    #[test]
+    fn infinite_coordinate_is_named() {
+        // ASCII `inf` is already a parse error (line named); binary carries a real infinity.
+        let mut bytes = HEADER.replace("ascii", "binary_little_endian").into_bytes();
+        for p in [
+            [0f32, 0.0, 0.0],
+            [1.0, f32::INFINITY, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ] {
+            for c in p {
+                bytes.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        bytes.push(3);
+        for i in [0i32, 1, 2] {
+            bytes.extend_from_slice(&i.to_le_bytes());
+        }
+        let err = read_bytes(&bytes).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                GeomError::InvalidMesh {
+                    problem: MeshProblem::NonFiniteCoordinate { vertex: 1, .. },
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn missing_vertex_element_is_a_format_error() {
         let text = "ply\nformat ascii 1.0\nelement face 0\n\
             property list uchar int vertex_indices\nend_header\n";
