@@ -11,24 +11,16 @@ REPO = Path(__file__).resolve().parents[1]
 BODY = REPO / "assets" / "body_6890.obj"
 
 
+def inspect(mesh: str) -> subprocess.CompletedProcess:
+    """Runs the main job's command on `mesh`."""
+    command = ["cargo", "run", "-q", "-p", "iep-geom", "--example", "inspect", "--", mesh]
+    return subprocess.run(command, cwd=REPO, check=False, capture_output=True, text=True)
+
+
 def test_inspect_reports_the_body_as_the_binding_sees_it() -> None:
-    out = subprocess.run(
-        [
-            "cargo",
-            "run",
-            "-q",
-            "-p",
-            "iep-geom",
-            "--example",
-            "inspect",
-            "--",
-            str(BODY),
-        ],
-        cwd=REPO,
-        check=True,
-        capture_output=True,
-        text=True,
-    ).stdout
+    run = inspect(str(BODY))
+    assert run.returncode == 0, run.stderr
+    out = run.stdout
     v, f = iep_geom.load_mesh(BODY)
     assert f"{len(v)} vertices, {len(f)} faces" in out
     assert "closed manifold: true" in out
@@ -37,22 +29,6 @@ def test_inspect_reports_the_body_as_the_binding_sees_it() -> None:
 
 
 def test_inspect_names_a_missing_file() -> None:
-    run = subprocess.run(
-        [
-            "cargo",
-            "run",
-            "-q",
-            "-p",
-            "iep-geom",
-            "--example",
-            "inspect",
-            "--",
-            "missing.ply",
-        ],
-        cwd=REPO,
-        check=False,
-        capture_output=True,
-        text=True,
-    )
+    run = inspect("missing.ply")
     assert run.returncode != 0
     assert "missing.ply" in run.stderr

@@ -193,6 +193,17 @@ fn validate<'py>(
     Ok(dict)
 }
 
+/// `build` of the mesh `(v, f)`, as a `csr_matrix`.
+fn mesh_matrix<'py>(
+    py: Python<'py>,
+    v: &Positions<'py>,
+    f: &Faces<'py>,
+    build: fn(&Mesh) -> CsMat<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let mesh = mesh(v, f)?;
+    csr_matrix(py, py.detach(|| build(&mesh)))
+}
+
 /// uniform_laplacian(V, F) -> csr_matrix: w_ij = 1 on edges, -degree on the diagonal
 /// (negative semi-definite, libigl's sign).
 #[pyfunction]
@@ -201,8 +212,7 @@ fn uniform_laplacian<'py>(
     v: Positions<'py>,
     f: Faces<'py>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let mesh = mesh(&v, &f)?;
-    csr_matrix(py, py.detach(|| iep_geom::uniform_laplacian(&mesh)))
+    mesh_matrix(py, &v, &f, iep_geom::uniform_laplacian)
 }
 
 /// cotan_laplacian(V, F) -> csr_matrix: w_ij = (cot α + cot β) / 2, negative semi-definite.
@@ -212,8 +222,7 @@ fn cotan_laplacian<'py>(
     v: Positions<'py>,
     f: Faces<'py>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let mesh = mesh(&v, &f)?;
-    csr_matrix(py, py.detach(|| iep_geom::cotan_laplacian(&mesh)))
+    mesh_matrix(py, &v, &f, iep_geom::cotan_laplacian)
 }
 
 /// mass_matrix(V, F) -> csr_matrix: the lumped (barycentric) mass matrix, diagonal.
@@ -223,8 +232,7 @@ fn mass_matrix<'py>(
     v: Positions<'py>,
     f: Faces<'py>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let mesh = mesh(&v, &f)?;
-    csr_matrix(py, py.detach(|| iep_geom::mass_matrix(&mesh)))
+    mesh_matrix(py, &v, &f, iep_geom::mass_matrix)
 }
 
 /// smooth(V, F, iterations, lam=0.5) -> float32[n,3]: `x ← x + lam (mean of one-ring − x)`.

@@ -192,6 +192,20 @@ mod tests {
         property float y\nproperty float z\nelement face 1\n\
         property list uchar int vertex_indices\nend_header\n";
 
+    /// The four-vertex header's binary little-endian file with these points and one face,
+    /// bytes laid out by hand rather than by the writer under test.
+    fn binary_ply(points: [[f32; 3]; 4], face: [i32; 3]) -> Vec<u8> {
+        let mut bytes = HEADER.replace("ascii", "binary_little_endian").into_bytes();
+        for c in points.iter().flatten() {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+        bytes.push(3);
+        for i in face {
+            bytes.extend_from_slice(&i.to_le_bytes());
+        }
+        bytes
+    }
+
     fn read_bytes(bytes: &[u8]) -> Result<Mesh> {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("m.ply");
@@ -207,25 +221,16 @@ mod tests {
         assert_eq!(mesh.faces(), &[[0, 1, 2], [0, 2, 3]]);
     }
 
-    /// FAUST's layout: binary little-endian, float xyz, `uchar int` lists, little-endian bytes
-    /// built here by hand rather than by the writer under test.
+    /// FAUST's layout: binary little-endian, float xyz, `uchar int` lists.
     #[test]
     fn binary_little_endian_as_faust_ships() {
-        let mut bytes = HEADER.replace("ascii", "binary_little_endian").into_bytes();
-        for p in [
-            [0f32, 0.0, 0.0],
+        let points = [
+            [0.0, 0.0, 0.0],
             [1.0, 0.0, 0.0],
             [0.0, 2.0, 0.0],
             [0.0, 0.0, 3.0],
-        ] {
-            for c in p {
-                bytes.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-        bytes.push(3);
-        for i in [0i32, 2, 3] {
-            bytes.extend_from_slice(&i.to_le_bytes());
-        }
+        ];
+        let bytes = binary_ply(points, [0, 2, 3]);
         let mesh = read_bytes(&bytes).unwrap();
         assert_eq!(mesh.positions()[3], Vec3::new(0.0, 0.0, 3.0));
         assert_eq!(mesh.faces(), &[[0, 2, 3]]);
@@ -285,21 +290,13 @@ mod tests {
     #[test]
     fn infinite_coordinate_is_named() {
         // ASCII `inf` is already a parse error (line named); binary carries a real infinity.
-        let mut bytes = HEADER.replace("ascii", "binary_little_endian").into_bytes();
-        for p in [
-            [0f32, 0.0, 0.0],
+        let points = [
+            [0.0, 0.0, 0.0],
             [1.0, f32::INFINITY, 0.0],
             [1.0, 1.0, 0.0],
             [0.0, 1.0, 0.0],
-        ] {
-            for c in p {
-                bytes.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-        bytes.push(3);
-        for i in [0i32, 1, 2] {
-            bytes.extend_from_slice(&i.to_le_bytes());
-        }
+        ];
+        let bytes = binary_ply(points, [0, 1, 2]);
         let err = read_bytes(&bytes).unwrap_err();
         assert!(
             matches!(
