@@ -99,6 +99,15 @@ fn write_atomically(
         body(&mut out).map_err(io_error(path))?;
         out.flush().map_err(io_error(path))?;
     }
+    // A temporary file is private (0600); the result gets the permissions of the file it
+    // replaces, or the usual 0644 for a new one.
+    let permissions = match std::fs::metadata(path) {
+        Ok(existing) => existing.permissions(),
+        Err(_) => std::os::unix::fs::PermissionsExt::from_mode(0o644),
+    };
+    temp.as_file()
+        .set_permissions(permissions)
+        .map_err(io_error(path))?;
     temp.as_file().sync_all().map_err(io_error(path))?;
     temp.persist(path).map_err(|e| io_error(path)(e.error))?;
     Ok(())
@@ -136,6 +145,20 @@ mod tests {
             err.to_string().contains("/nonexistent/dir/out.obj"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn written_files_are_readable_and_keep_replaced_permissions() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let mesh = crate::primitives::grid(1, 1, 1.0);
+        let path = dir.path().join("new.obj");
+        save_mesh(&path, &mesh).unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&path), 0o644);
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o640)).unwrap();
+        save_mesh(&path, &mesh).unwrap();
+        assert_eq!(mode(&path), 0o640);
     }
 
     #[test]
