@@ -1,0 +1,60 @@
+"""``python -m iep_train.data``: generate the synthetic set, rebuild a topology's mapping
+file, or write the bundled sample meshes."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from iep_train.data.bodies import TOPOLOGIES, build_topology, save_topology
+from iep_train.data.synth import SynthConfig, generate, write_samples
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(prog="python -m iep_train.data", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    synth = commands.add_parser("synth", help="generate the synthetic body dataset")
+    defaults = SynthConfig()
+    synth.add_argument("--out", type=Path, required=True)
+    synth.add_argument("--subjects", type=int, default=defaults.subjects)
+    synth.add_argument(
+        "--random-poses",
+        type=int,
+        default=defaults.random_poses,
+        help="random poses within joint limits, beside the named library",
+    )
+    synth.add_argument("--topology", choices=sorted(TOPOLOGIES), default=defaults.topology)
+    synth.add_argument("--seed", type=int, default=defaults.seed)
+    topo = commands.add_parser("topology", help="rebuild a fixed topology's mapping file")
+    topo.add_argument("name", choices=sorted(TOPOLOGIES))
+    samples = commands.add_parser("samples", help="write the viewer's a.obj and b.obj")
+    samples.add_argument("--out", type=Path, default=Path("assets"))
+    args = parser.parse_args()
+
+    start = time.perf_counter()
+    if args.command == "synth":
+        config = SynthConfig(
+            subjects=args.subjects,
+            random_poses=args.random_poses,
+            topology=args.topology,
+            seed=args.seed,
+        )
+        dataset = generate(args.out, config)
+        size = sum(p.stat().st_size for p in args.out.rglob("*") if p.is_file())
+        counts = ", ".join(f"{k} {len(v)}" for k, v in dataset["splits"].items())
+        print(
+            f"{args.out}: {dataset['subjects']} subjects × {dataset['poses']} poses on "
+            f"{dataset['vertices']} vertices ({counts}); {size / 1e6:.1f} MB; "
+            f"{time.perf_counter() - start:.1f} s; preview {args.out / 'preview.png'}"
+        )
+    elif args.command == "topology":
+        path = save_topology(build_topology(args.name))
+        print(f"{path} ({time.perf_counter() - start:.1f} s)")
+    else:
+        for path in write_samples(args.out):
+            print(path)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,178 @@
+"""Parametric bodies from the ``anny`` model: subjects (phenotypes), posing, and the fixed
+decimated topologies every generated body is mapped onto.
+
+anny builds its topology once (about a minute, 0.8 GB) into a cache; the cache lives in the
+project's ``.cache/`` (``ANNY_CACHE_DIR``, ``WARP_CACHE_PATH``), never the home folder.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from iep_train.data.poses import Pose
+
+REPO = Path(__file__).resolve().parents[4]
+CACHE = Path(os.environ.get("IEP_CACHE_DIR", REPO / ".cache"))
+TOPOLOGY_DIR = Path(__file__).resolve().parent / "topologies"
+
+#: The fixed topologies: SMPL's vertex count, and one sized for CPU training.
+TOPOLOGIES = {"6890": 6890, "2500": 2500}
+
+
+@dataclass(frozen=True)
+class Subject:
+    """anny phenotype values, each in [0, 1]."""
+
+    gender: float
+    age: float
+    muscle: float
+    weight: float
+    height: float
+    proportions: float
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class SubjectRanges:
+    """Ranges the subject sampler draws from. Age 2/3 is a young adult, 1 is old; heights of
+    0.3–0.8 gave 1.52–2.12 m, so the default keeps to the realistic middle."""
+
+    gender: tuple[float, float] = (0.0, 1.0)
+    age: tuple[float, float] = (0.55, 0.85)
+    muscle: tuple[float, float] = (0.25, 0.75)
+    weight: tuple[float, float] = (0.25, 0.75)
+    height: tuple[float, float] = (0.35, 0.65)
+    proportions: tuple[float, float] = (0.3, 0.7)
+
+
+def sample_subjects(count: int, seed: int, ranges: SubjectRanges | None = None) -> list[Subject]:
+    """``count`` subjects drawn uniformly within ``ranges`` (adults by default), seeded."""
+    ranges = ranges or SubjectRanges()
+    rng = np.random.default_rng(seed)
+    fields = asdict(ranges)
+    return [
+        Subject(**{k: float(rng.uniform(lo, hi)) for k, (lo, hi) in fields.items()})
+        for _ in range(count)
+    ]
+
+
+@cache
+def anny_model():  # noqa: ANN201 (anny's type)
+    """The anny model on the one-surface topology, built or loaded from the project cache."""
+    os.environ.setdefault("ANNY_CACHE_DIR", str(CACHE / "anny"))
+    os.environ.setdefault("WARP_CACHE_PATH", str(CACHE / "warp"))
+    import anny
+
+    return anny.Anny(rig="anny", topology="anny-noeyes-notongue", pose_parameterization="local-ref")
+
+
+def reference_faces() -> np.ndarray:
+    """The full-resolution anny faces (13,348 vertices, 26,692 triangles)."""
+    return anny_model().faces.detach().numpy().astype(np.int64)
+
+
+def pose_bodies(subject: Subject, poses: list[Pose]) -> np.ndarray:
+    """Full-resolution vertices ``(len(poses), 13348, 3)`` of one subject in each pose, in
+    metres, as float64."""
+    import torch
+
+    model = anny_model()
+    params = torch.from_numpy(np.stack([p.parameters(model.bone_labels) for p in poses])).to(
+        torch.float64
+    )
+    phenotype = {
+        k: torch.full((len(poses),), v, dtype=torch.float64) for k, v in subject.as_dict().items()
+    }
+    with torch.no_grad():
+        out = model(pose_parameters=params.to(model.dtype), phenotype_kwargs=phenotype)
+    return out["vertices"].detach().double().numpy()
+
+
+@dataclass(frozen=True)
+class Topology:
+    """A fixed decimated topology: its faces, and for each of its vertices the reference
+    triangle and barycentric weights that place it on any anny body."""
+
+    name: str
+    faces: np.ndarray  # int64 [m, 3]
+    triangles: np.ndarray  # int64 [n], into reference_faces()
+    weights: np.ndarray  # float64 [n, 3]
+
+    def map(self, full_vertices: np.ndarray) -> np.ndarray:
+        """Vertices ``(..., n, 3)`` on this topology from full-resolution ``(..., 13348, 3)``."""
+        corners = full_vertices[..., reference_faces()[self.triangles], :]  # (..., n, 3, 3)
+        return np.einsum("...ncd,nc->...nd", corners, self.weights)
+
+
+def topology(name: str) -> Topology:
+    """A fixed topology from its committed mapping file (see :func:`build_topology`)."""
+    path = TOPOLOGY_DIR / f"anny_{name}.npz"
+    if not path.exists():
+        known = ", ".join(TOPOLOGIES)
+        raise FileNotFoundError(f"{path}: no such topology (known: {known})")
+    with np.load(path) as data:
+        return Topology(
+            name,
+            data["faces"].astype(np.int64),
+            data["triangles"].astype(np.int64),
+            data["weights"].astype(np.float64),
+        )
+
+
+#: The body the fixed topologies (and the benchmark mesh) are decimated from.
+REST_SUBJECT = Subject(0.5, 2 / 3, 0.5, 0.5, 0.5, 0.5)
+
+
+def rest_body() -> np.ndarray:
+    """:data:`REST_SUBJECT` in the rest A-pose, full resolution."""
+    return pose_bodies(REST_SUBJECT, [Pose("rest")])[0]
+
+
+def decimate(vertices: np.ndarray, faces: np.ndarray, target: int) -> tuple[np.ndarray, np.ndarray]:
+    """Decimates to exactly ``target`` vertices with fast-simplification (``agg=3``, which
+    stays manifold at these sizes), searching the face target that gives that count."""
+    import fast_simplification
+
+    face_target = 2 * (target - 2)  # a closed genus-0 surface has F = 2 (V − 2)
+    for _ in range(40):
+        v, f = fast_simplification.simplify(vertices, faces, target_count=face_target, agg=3)
+        if len(v) == target:
+            return v, f.astype(np.int64)
+        face_target += 2 * (target - len(v))
+    raise RuntimeError(f"could not decimate to exactly {target} vertices (last: {len(v)})")
+
+
+def build_topology(name: str) -> Topology:
+    """Decimate the rest body to exactly ``TOPOLOGIES[name]`` vertices and map each decimated
+    vertex to its closest point on the reference surface (triangle and barycentric weights).
+    Deterministic."""
+    import trimesh
+
+    rest, faces = rest_body(), reference_faces()
+    v, f = decimate(rest, faces, TOPOLOGIES[name])
+    reference = trimesh.Trimesh(rest, faces, process=False)
+    closest, _, triangles = trimesh.proximity.closest_point(reference, v)
+    weights = trimesh.triangles.points_to_barycentric(rest[faces[triangles]], closest)
+    return Topology(name, f, triangles.astype(np.int64), weights)
+
+
+def save_topology(t: Topology) -> Path:
+    """Write a topology's mapping file (atomically) where :func:`topology` reads it."""
+    TOPOLOGY_DIR.mkdir(parents=True, exist_ok=True)
+    path = TOPOLOGY_DIR / f"anny_{t.name}.npz"
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(
+        tmp,
+        faces=t.faces.astype(np.int32),
+        triangles=t.triangles.astype(np.int32),
+        weights=t.weights.astype(np.float32),
+    )
+    tmp.replace(path)
+    return path

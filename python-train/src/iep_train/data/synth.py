@@ -1,0 +1,151 @@
+"""The synthetic body dataset: subjects × poses of anny bodies on a fixed topology.
+
+Layout of a generated set::
+
+    ROOT/dataset.json       format, topology, seed, counts, and the splits (file lists only)
+    ROOT/ground_truth.json  every mesh's subject and pose, with all their parameters
+    ROOT/meshes/sSSS_POSE.obj
+    ROOT/preview.png        a grid of a sample of the meshes
+
+Training reads ``dataset.json`` alone: ground truth is kept in its own file so that the
+unsupervised path never even loads it. Splits: ``train`` (seen subjects in seen poses) and
+three test splits, ``unseen_subjects`` (held-out subjects in seen poses), ``unseen_poses``
+(seen subjects in held-out poses) and ``unseen_both``. Poses are held out by family (a pose
+and its mirror image go together).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import iep_geom
+import numpy as np
+from tqdm import tqdm
+
+from iep_train.data.bodies import Subject, pose_bodies, sample_subjects, topology
+from iep_train.data.poses import POSES, Pose, random_pose
+from iep_train.data.preview import render_grid
+
+FORMAT = 1
+
+
+@dataclass(frozen=True)
+class SynthConfig:
+    """What :func:`generate` makes. The defaults are the default training set."""
+
+    subjects: int = 10
+    random_poses: int = 0
+    topology: str = "6890"
+    seed: int = 0
+    test_subject_fraction: float = 0.2
+    test_pose_fraction: float = 0.2
+    preview_count: int = 12
+
+
+def pose_family(name: str) -> str:
+    """A pose's family: its name without a ``_left``/``_right`` side."""
+    for side in ("_left", "_right"):
+        if name.endswith(side):
+            return name[: -len(side)]
+    return name
+
+
+def _held_out(items: list[str], fraction: float, rng: np.random.Generator) -> set[str]:
+    count = min(len(items) - 1, max(1, round(fraction * len(items)))) if len(items) > 1 else 0
+    return {items[i] for i in rng.permutation(len(items))[:count]}
+
+
+def _write_json(path: Path, data: object) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    tmp.replace(path)
+
+
+def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
+    """Generates the set into ``root`` (deterministic from ``config.seed``); returns the
+    contents of ``dataset.json``."""
+    root = Path(root)
+    (root / "meshes").mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(config.seed)
+    subjects = sample_subjects(config.subjects, config.seed)
+    poses: list[Pose] = list(POSES) + [
+        random_pose(rng, f"random_{i:04d}") for i in range(config.random_poses)
+    ]
+    topo = topology(config.topology)
+
+    families = sorted({pose_family(p.name) for p in poses})
+    unseen_families = _held_out(families, config.test_pose_fraction, rng)
+    unseen_subjects = {
+        int(i)
+        for i in _held_out(
+            [str(i) for i in range(len(subjects))], config.test_subject_fraction, rng
+        )
+    }
+
+    meshes, splits = [], {"train": [], "unseen_subjects": [], "unseen_poses": [], "unseen_both": []}
+    for s, subject in enumerate(tqdm(subjects, desc="subjects", unit="subject")):
+        vertices = topo.map(pose_bodies(subject, poses)).astype(np.float32)
+        for pose, v in zip(poses, vertices, strict=True):
+            file = f"meshes/s{s:03d}_{pose.name}.obj"
+            iep_geom.save_mesh(root / file, v, topo.faces)
+            meshes.append({"file": file, "subject": s, "pose": pose.name})
+            new_subject = s in unseen_subjects
+            new_pose = pose_family(pose.name) in unseen_families
+            split = {
+                (False, False): "train",
+                (True, False): "unseen_subjects",
+                (False, True): "unseen_poses",
+                (True, True): "unseen_both",
+            }
+            splits[split[(new_subject, new_pose)]].append(file)
+
+    dataset = {
+        "format": FORMAT,
+        "topology": config.topology,
+        "vertices": int(topo.weights.shape[0]),
+        "seed": config.seed,
+        "subjects": len(subjects),
+        "poses": len(poses),
+        "splits": splits,
+    }
+    ground_truth = {
+        "format": FORMAT,
+        "subjects": [{"id": i, **s.as_dict()} for i, s in enumerate(subjects)],
+        "poses": [
+            {"name": p.name, "angles": {b: list(a) for b, a in sorted(p.angles.items())}}
+            for p in poses
+        ],
+        "meshes": meshes,
+    }
+    _write_json(root / "dataset.json", dataset)
+    _write_json(root / "ground_truth.json", ground_truth)
+
+    sample = meshes[:: max(1, len(meshes) // config.preview_count)][: config.preview_count]
+    render_grid(
+        [
+            (iep_geom.load_mesh(root / m["file"])[0], topo.faces, f"s{m['subject']} {m['pose']}")
+            for m in sample
+        ],
+        root / "preview.png",
+    )
+    return dataset
+
+
+def write_samples(out: Path) -> list[Path]:
+    """The viewer's default meshes on the 6,890 topology: ``a.obj``, a slim subject (anny
+    gender 0.9, female) kicking sideways, the pose source; and ``b.obj``, a heavier subject
+    (gender 0.1, male) standing, the shape source."""
+    topo = topology("6890")
+    samples = [
+        ("a.obj", Subject(0.9, 0.65, 0.7, 0.4, 0.6, 0.5), "kick_side_left"),
+        ("b.obj", Subject(0.1, 0.75, 0.3, 0.7, 0.4, 0.5), "standing"),
+    ]
+    by_name = {p.name: p for p in POSES}
+    paths = []
+    for file, subject, pose in samples:
+        v = topo.map(pose_bodies(subject, [by_name[pose]]))[0].astype(np.float32)
+        iep_geom.save_mesh(Path(out) / file, v, topo.faces)
+        paths.append(Path(out) / file)
+    return paths
