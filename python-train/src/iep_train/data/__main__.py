@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import fields
 from pathlib import Path
 
-from iep_train.data.bodies import TOPOLOGIES, build_topology, save_topology
+from iep_train.data.bodies import TOPOLOGIES, SubjectRanges, build_topology, save_topology
 from iep_train.data.synth import SynthConfig, generate, write_samples
 
 
@@ -26,6 +27,15 @@ def main() -> None:
     )
     synth.add_argument("--topology", choices=sorted(TOPOLOGIES), default=defaults.topology)
     synth.add_argument("--seed", type=int, default=defaults.seed)
+    for field in fields(SubjectRanges):
+        synth.add_argument(
+            f"--{field.name}",
+            type=float,
+            nargs=2,
+            metavar=("LO", "HI"),
+            default=field.default,
+            help=f"anny {field.name} range in [0, 1] (default: %(default)s)",
+        )
     topo = commands.add_parser("topology", help="rebuild a fixed topology's mapping file")
     topo.add_argument("name", choices=sorted(TOPOLOGIES))
     samples = commands.add_parser("samples", help="write the viewer's a.obj and b.obj")

@@ -17,14 +17,21 @@ and its mirror image go together).
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import iep_geom
 import numpy as np
 from tqdm import tqdm
 
-from iep_train.data.bodies import Subject, pose_bodies, sample_subjects, topology
+from iep_train.data.bodies import (
+    Subject,
+    SubjectRanges,
+    pose_bodies,
+    sample_subjects,
+    topology,
+)
+from iep_train.data.loaders import check_mesh
 from iep_train.data.poses import POSES, Pose, random_pose
 from iep_train.data.preview import render_grid
 
@@ -36,6 +43,7 @@ class SynthConfig:
     """What :func:`generate` makes. The defaults are the default training set."""
 
     subjects: int = 10
+    subject_ranges: SubjectRanges = field(default_factory=SubjectRanges)
     random_poses: int = 0
     topology: str = "6890"
     seed: int = 0
@@ -69,7 +77,7 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
     root = Path(root)
     (root / "meshes").mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(config.seed)
-    subjects = sample_subjects(config.subjects, config.seed)
+    subjects = sample_subjects(config.subjects, config.seed, config.subject_ranges)
     poses: list[Pose] = list(POSES) + [
         random_pose(rng, f"random_{i:04d}") for i in range(config.random_poses)
     ]
@@ -89,6 +97,9 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
         vertices = topo.map(pose_bodies(subject, poses)).astype(np.float32)
         for pose, v in zip(poses, vertices, strict=True):
             file = f"meshes/s{s:03d}_{pose.name}.obj"
+            if not iep_geom.validate(v, topo.faces)["closed_manifold"]:
+                check_mesh(v, topo.faces, file)  # names the problem where it can
+                raise ValueError(f"{file}: not a closed, connected manifold")
             iep_geom.save_mesh(root / file, v, topo.faces)
             meshes.append({"file": file, "subject": s, "pose": pose.name})
             new_subject = s in unseen_subjects
@@ -104,6 +115,7 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
     dataset = {
         "format": FORMAT,
         "topology": config.topology,
+        "subject_ranges": asdict(config.subject_ranges),
         "vertices": int(topo.weights.shape[0]),
         "seed": config.seed,
         "subjects": len(subjects),
