@@ -1,6 +1,10 @@
-//! Dijkstra geodesics over a mesh's edge graph: single source, patches of the `k` nearest
-//! vertices, all pairs inside patches, global all pairs, and shortest paths as a sparse
-//! pair × link incidence matrix for differentiable path lengths in training.
+//! Geodesics over a mesh's edge graph (shortest paths along links): single source, patches of
+//! the `k` nearest vertices, all pairs inside patches, global all pairs, and shortest paths as
+//! a sparse pair × link incidence matrix for differentiable path lengths in training.
+//!
+//! Single-source searches, patches and path trees run Dijkstra ([`dijkstra`]); dense all-pairs
+//! run label-correcting sweeps over sixteen sources at a time ([`sweep`]), several times faster
+//! for the same exact distances.
 //!
 //! Distances are `f32`; unreachable vertices are at `f32::INFINITY`, never NaN.
 
@@ -202,14 +206,15 @@ impl GeodesicGraph {
     }
 
     /// All-pairs distances inside the subgraph induced by `patch` (paths may not leave it),
-    /// sources in parallel. Entries follow `patch`'s order.
+    /// batches of sources in parallel. Entries follow `patch`'s order.
     pub fn patch_geodesics(&self, patch: &[u32]) -> Result<DistanceMatrix> {
         let local = self.induced(patch)?;
         Ok(sweep::all_pairs(&[&local.graph]).remove(0))
     }
 
     /// The regional geodesics of IEP-GAN: for each seed, its `k` nearest vertices and their
-    /// all-pairs distances inside the patch. All patches' sources run in parallel.
+    /// all-pairs distances inside the patch. Every patch's batches of sources run in one
+    /// parallel loop.
     pub fn regional(&self, seeds: &[u32], k: usize) -> Result<Vec<Patch>> {
         // Each `nearest` settles only k vertices: cheaper run here than handed to threads.
         let patches: Vec<Vec<u32>> = seeds
@@ -232,7 +237,7 @@ impl GeodesicGraph {
             .collect())
     }
 
-    /// All-pairs distances over the whole mesh, sources in parallel. Refuses with
+    /// All-pairs distances over the whole mesh, batches of sources in parallel. Refuses with
     /// [`GeomError::MemoryBudget`] when the `V × V` `f32` matrix would exceed `budget_bytes`.
     pub fn all_pairs(&self, budget_bytes: u64) -> Result<DistanceMatrix> {
         let n = self.vertex_count() as u64;
