@@ -2,9 +2,9 @@
 //! the `k` nearest vertices, all pairs inside patches, global all pairs, and shortest paths as
 //! a sparse pair × link incidence matrix for differentiable path lengths in training.
 //!
-//! Single-source searches, patches and path trees run Dijkstra ([`dijkstra`]); dense all-pairs
-//! run label-correcting sweeps over sixteen sources at a time ([`sweep`]), several times faster
-//! for the same exact distances.
+//! Single-source searches, patches and path trees run Dijkstra (`geodesic/dijkstra.rs`);
+//! dense all-pairs run label-correcting sweeps over sixteen sources at a time
+//! (`geodesic/sweep.rs`), several times faster for the same exact distances.
 //!
 //! Distances are `f32`; unreachable vertices are at `f32::INFINITY`, never NaN.
 
