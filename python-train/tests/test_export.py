@@ -1,0 +1,154 @@
+"""The networks and the TorchScript export to the model contract."""
+
+import json
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import iep_geom
+import pytest
+import torch
+
+from iep_train.export import FORMAT, export, pose_pca
+from iep_train.model import (
+    CPU,
+    PAPER,
+    CooccurrenceDiscriminator,
+    Discriminator,
+    Encoder,
+    Generator,
+)
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def load(path: Path) -> torch.jit.ScriptModule:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        return torch.jit.load(str(path))
+
+
+def centre(v: torch.Tensor) -> torch.Tensor:
+    return (v.amax(dim=1, keepdim=True) + v.amin(dim=1, keepdim=True)) / 2
+
+
+@pytest.mark.parametrize("config", [CPU, PAPER], ids=["cpu", "paper"])
+def test_networks_take_any_vertex_count(config) -> None:
+    torch.manual_seed(0)
+    e, g = Encoder(config), Generator(config)
+    for n, m in [(37, 500), (800, 91)]:
+        z = e(torch.randn(2, n, 3))
+        assert z.shape == (2, config.pose_dim)
+        out = g(z, torch.randn(2, m, 3))
+        assert out.shape == (2, m, 3) and out.abs().max() <= 2.0
+    assert Discriminator(config)(torch.randn(3, 50, 3)).shape == (3,)
+    d_lap = CooccurrenceDiscriminator(config)
+    assert d_lap(torch.randn(3, 40, 3), torch.randn(3, 5, 40, 3)).shape == (3,)
+
+
+def test_the_generator_is_conditioned_on_the_shape_and_the_code() -> None:
+    torch.manual_seed(1)
+    e, g = Encoder(CPU), Generator(CPU)
+    shape = torch.randn(1, 200, 3)
+    z1, z2 = e(torch.randn(1, 300, 3)), e(torch.randn(1, 300, 3) * 2)
+    assert not torch.allclose(g(z1, shape), g(z2, shape))
+    assert not torch.allclose(g(z1, shape), g(z1, shape * 0.5))
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Encoder, Generator]:
+    torch.manual_seed(2)
+    e, g = Encoder(CPU), Generator(CPU)
+    path = tmp_path_factory.mktemp("export") / "model.pt"
+    export(
+        path,
+        e,
+        g,
+        CPU,
+        scale=0.9,
+        training={"data": "random", "vertex_count": 400},
+        training_meshes=torch.randn(12, 400, 3),
+        evaluation={"note": "untrained"},
+    )
+    return path, e.eval(), g.eval()
+
+
+def test_the_reloaded_model_matches_the_eager_one(exported) -> None:
+    path, e, g = exported
+    model = load(path)
+    pose, shape = torch.randn(2, 450, 3) + 3.0, torch.randn(2, 620, 3) - 1.0
+    with torch.no_grad():
+        z = e((pose - centre(pose)) / 0.9)
+        expected = g(z, (shape - centre(shape)) / 0.9) * 0.9 + centre(shape)
+        torch.testing.assert_close(model.encode_pose(pose), z, rtol=0, atol=1e-6)
+        torch.testing.assert_close(model.decode(z, shape), expected, rtol=0, atol=1e-6)
+        torch.testing.assert_close(model(pose, shape), expected, rtol=0, atol=1e-6)
+
+
+def test_results_are_in_the_shape_sources_frame(exported) -> None:
+    model = load(exported[0])
+    pose, shape = torch.randn(1, 300, 3), torch.randn(1, 300, 3)
+    offset = torch.tensor([5.0, -2.0, 7.0])
+    with torch.no_grad():
+        moved = model(pose + 1.0, shape + offset)
+        torch.testing.assert_close(moved, model(pose, shape) + offset, rtol=0, atol=1e-5)
+
+
+def test_metadata_follows_the_contract(exported) -> None:
+    meta = json.loads(load(exported[0]).metadata())
+    assert meta["format"] == FORMAT and meta["pose_dim"] == CPU.pose_dim
+    assert meta["normalisation"] == {"centre": "bounding_box", "scale": 0.9}
+    assert meta["training"]["vertex_count"] == 400
+    pca = meta["pose_pca"]
+    assert len(pca["mean"]) == CPU.pose_dim
+    assert len(pca["components"]) == len(pca["std"]) == 8
+    assert all(len(row) == CPU.pose_dim for row in pca["components"])
+    assert pca["std"] == sorted(pca["std"], reverse=True)
+
+
+def test_bad_shapes_are_refused(exported) -> None:
+    model = load(exported[0])
+    with pytest.raises(torch.jit.Error, match=r"\[B, N, 3\]"):
+        model.encode_pose(torch.randn(10, 3))
+    with pytest.raises(torch.jit.Error, match="shape source's B"):
+        model.decode(torch.randn(3, CPU.pose_dim), torch.randn(2, 10, 3))
+
+
+def test_pose_pca_recovers_a_known_spread() -> None:
+    torch.manual_seed(3)
+    codes = torch.randn(4000, 3) * torch.tensor([3.0, 1.0, 0.1]) + 5.0
+    pca = pose_pca(codes, 2)
+    assert pca["mean"] == pytest.approx([5.0, 5.0, 5.0], abs=0.15)
+    assert pca["std"] == pytest.approx([3.0, 1.0], rel=0.05)
+    assert abs(pca["components"][0][0]) == pytest.approx(1.0, abs=0.01)
+
+
+def test_the_export_command_writes_an_untrained_model(tmp_path: Path) -> None:
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    v, f = iep_geom.load_mesh(REPO / "assets" / "a.obj")
+    for i in range(3):
+        iep_geom.save_mesh(meshes / f"m{i}.obj", v * (1 + 0.1 * i), f)
+    out = tmp_path / "model.pt"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "iep_train.export",
+            "--untrained",
+            "cpu",
+            "--data",
+            str(meshes),
+            "-o",
+            str(out),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    meta = json.loads(load(out).metadata())
+    assert meta["training"]["trained"] is False and meta["training"]["vertex_count"] == 6890
+    # Half the largest bounding-box extent over the meshes: the third, scaled by 1.2.
+    largest = v * 1.2
+    expected = float((largest.max(axis=0) - largest.min(axis=0)).max()) / 2
+    assert meta["normalisation"]["scale"] == pytest.approx(expected, rel=1e-5)
