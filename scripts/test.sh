@@ -17,7 +17,7 @@ cargo test --workspace
 step "cargo bench (each benchmark once)"
 cargo bench -p iep-geom --bench geodesic_cost -- --test
 step "ruff"
-.venv/bin/ruff check python-train tests
-.venv/bin/ruff format --check python-train tests
+.venv/bin/ruff check python-train tests crates/iep-infer/tests
+.venv/bin/ruff format --check python-train tests crates/iep-infer/tests
 step "pytest"
 .venv/bin/python -m pytest python-train tests

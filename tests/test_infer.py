@@ -1,0 +1,204 @@
+"""End to end: python-train exports a model, Rust's `iep` runs it, and both agree.
+
+The model is a freshly initialised network written by python-train's own export code
+(crates/iep-infer/tests/make_fixtures.py); the expected outputs come from torch.jit.load in
+Python; `iep` (iep-infer through tch) must give the same within 1e-5, for pose and shape
+sources of different vertex counts, and keep the shape source's faces."""
+
+import json
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import iep_geom
+import numpy as np
+import pytest
+import torch
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def fixtures(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("models")
+    script = REPO / "crates" / "iep-infer" / "tests" / "make_fixtures.py"
+    subprocess.run([sys.executable, str(script), str(out)], check=True, capture_output=True)
+    return out
+
+
+def iep(*args: str) -> subprocess.CompletedProcess:
+    command = ["cargo", "run", "-q", "-p", "iep-infer", "--bin", "iep", "--", *args]
+    return subprocess.run(command, cwd=REPO, check=False, capture_output=True, text=True)
+
+
+def python_transfer(model_path: Path, pose: np.ndarray, shape: np.ndarray) -> np.ndarray:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        model = torch.jit.load(str(model_path))
+    with torch.no_grad():
+        out = model(torch.from_numpy(pose)[None], torch.from_numpy(shape)[None])
+    return out[0].numpy()
+
+
+@pytest.fixture(scope="module")
+def small_shape(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A shape source of another vertex count: a body on the 2,500-vertex topology."""
+    from iep_train.data.bodies import Subject, pose_bodies, topology
+    from iep_train.data.poses import named_poses
+
+    t = topology("2500")
+    v = t.map(pose_bodies(Subject(0.3, 0.7, 0.5, 0.6, 0.5, 0.5), [named_poses()["t_pose"]]))[0]
+    path = tmp_path_factory.mktemp("shape") / "small.obj"
+    iep_geom.save_mesh(path, v.astype(np.float32), t.faces)
+    return path
+
+
+def test_iep_transfer_agrees_with_python(fixtures: Path, small_shape: Path, tmp_path: Path) -> None:
+    model = fixtures / "model.pt"
+    pose_path = REPO / "assets" / "a.obj"
+    for shape_path in [small_shape, REPO / "assets" / "b.obj"]:
+        out = tmp_path / f"out_{shape_path.stem}.obj"
+        run = iep(
+            "transfer",
+            "--model",
+            str(model),
+            "--device",
+            "cpu",
+            "--pose",
+            str(pose_path),
+            "--shape",
+            str(shape_path),
+            "--out",
+            str(out),
+        )
+        assert run.returncode == 0, run.stderr
+        pose, _ = iep_geom.load_mesh(pose_path)
+        shape, shape_faces = iep_geom.load_mesh(shape_path)
+        got, got_faces = iep_geom.load_mesh(out)
+        np.testing.assert_array_equal(got_faces, shape_faces)
+        np.testing.assert_allclose(got, python_transfer(model, pose, shape), rtol=0, atol=1e-5)
+
+
+def test_iep_transfer_over_a_folder_interpolate_and_swap(
+    fixtures: Path, small_shape: Path, tmp_path: Path
+) -> None:
+    model = str(fixtures / "model.pt")
+    poses = tmp_path / "poses"
+    poses.mkdir()
+    for name in ["a", "b"]:
+        (poses / f"{name}.obj").write_bytes((REPO / "assets" / f"{name}.obj").read_bytes())
+    run = iep(
+        "transfer",
+        "--model",
+        model,
+        "--pose",
+        str(poses),
+        "--shape",
+        str(small_shape),
+        "--out",
+        str(tmp_path / "many"),
+    )
+    assert run.returncode == 0, run.stderr
+    assert sorted(p.name for p in (tmp_path / "many").iterdir()) == ["a.obj", "b.obj"]
+
+    run = iep(
+        "interpolate",
+        "--model",
+        model,
+        "--from",
+        str(poses / "a.obj"),
+        "--to",
+        str(poses / "b.obj"),
+        "--shape",
+        str(small_shape),
+        "--steps",
+        "4",
+        "--out",
+        str(tmp_path / "walk"),
+    )
+    assert run.returncode == 0, run.stderr
+    steps = sorted((tmp_path / "walk").iterdir())
+    assert len(steps) == 4
+    first, _ = iep_geom.load_mesh(steps[0])
+    direct, _ = iep_geom.load_mesh(tmp_path / "many" / "a.obj")
+    np.testing.assert_allclose(first, direct, atol=1e-5)
+
+    run = iep(
+        "swap",
+        "--model",
+        model,
+        str(poses / "a.obj"),
+        str(poses / "b.obj"),
+        "--out",
+        str(tmp_path / "swap"),
+    )
+    assert run.returncode == 0, run.stderr
+    a_as_b, faces = iep_geom.load_mesh(tmp_path / "swap" / "a_in_pose_of_b.obj")
+    np.testing.assert_array_equal(faces, iep_geom.load_mesh(poses / "a.obj")[1])
+    expected = python_transfer(
+        fixtures / "model.pt",
+        iep_geom.load_mesh(poses / "b.obj")[0],
+        iep_geom.load_mesh(poses / "a.obj")[0],
+    )
+    np.testing.assert_allclose(a_as_b, expected, atol=1e-5)
+
+
+def test_iep_info_json_is_the_models_metadata(fixtures: Path) -> None:
+    run = iep("info", str(fixtures / "model.pt"), "--json")
+    assert run.returncode == 0, run.stderr
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        expected = json.loads(torch.jit.load(str(fixtures / "model.pt")).metadata())
+    got = json.loads(run.stdout)
+    assert got["pose_dim"] == expected["pose_dim"] and got["training"] == expected["training"]
+    np.testing.assert_allclose(got["pose_pca"]["std"], expected["pose_pca"]["std"], rtol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("name", "message"),
+    [
+        ("truncated.pt", "not a TorchScript model"),
+        ("no_contract.pt", "no working `metadata` method"),
+        ("format99.pt", "model format 99, but this iep-infer reads format 1"),
+        ("bad_output.pt", "expected shape [1, 256] float32, found [1, 257]"),
+    ],
+)
+def test_iep_explains_a_model_that_breaks_the_contract(
+    fixtures: Path, name: str, message: str
+) -> None:
+    run = iep("info", str(fixtures / name))
+    assert run.returncode != 0
+    assert message in run.stderr and name in run.stderr
+
+
+def test_iep_explains_bad_meshes_and_outputs(fixtures: Path, tmp_path: Path) -> None:
+    model = str(fixtures / "model.pt")
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 0 0 0\nv 1 x 0\n")
+    run = iep(
+        "transfer",
+        "--model",
+        model,
+        "--pose",
+        str(bad),
+        "--shape",
+        str(REPO / "assets" / "b.obj"),
+        "--out",
+        str(tmp_path / "c.obj"),
+    )
+    assert run.returncode != 0 and "pose source" in run.stderr and "line 2" in run.stderr
+    blocked = tmp_path / "file"
+    blocked.write_text("a file where a folder should be")
+    run = iep(
+        "transfer",
+        "--model",
+        model,
+        "--pose",
+        str(REPO / "assets" / "a.obj"),
+        "--shape",
+        str(REPO / "assets" / "b.obj"),
+        "--out",
+        str(blocked / "c.obj"),
+    )
+    assert run.returncode != 0 and str(blocked) in run.stderr
