@@ -16,6 +16,7 @@ step "cargo test"
 cargo test --workspace
 step "cargo bench (each benchmark once)"
 cargo bench -p iep-geom --bench geodesic_cost -- --test
+cargo bench -p iep-infer --bench transfer -- --test
 step "ruff"
 .venv/bin/ruff check python-train tests crates/iep-infer/tests
 .venv/bin/ruff format --check python-train tests crates/iep-infer/tests
