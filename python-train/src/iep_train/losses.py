@@ -1,0 +1,198 @@
+"""The IEP-GAN losses (shared/DESIGN.md, "The objective and its schedule").
+
+All geometry comes from ``iep_geom``; what must carry a gradient to G (smoothing of the fake
+branch, path lengths on G's output) is done in torch with matrices ``iep_geom`` builds. The
+reference code's bugs are not copied: its co-occurrence discriminator got no gradient to G
+(its patches were made in numpy from detached tensors), and its geodesic loss compared the
+diagonal ``gt[idx, idx]`` of the last patch only; here every pair of every patch counts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import iep_geom
+import numpy as np
+import scipy.sparse as sp
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from iep_train.model import CooccurrenceDiscriminator
+
+# --- reconstruction and adversarial -------------------------------------------------------
+
+
+def reconstruction_loss(output: Tensor, target: Tensor) -> Tensor:
+    """``‖x − G(E(x), x)‖²``, the mean squared vertex error."""
+    return ((output - target) ** 2).sum(dim=-1).mean()
+
+
+def generator_gan_loss(fake_logits: Tensor) -> Tensor:
+    """The non-saturating generator loss ``softplus(−D(fake))``."""
+    return F.softplus(-fake_logits).mean()
+
+
+def discriminator_gan_loss(real_logits: Tensor, fake_logits: Tensor) -> Tensor:
+    """``softplus(−D(real)) + softplus(D(fake))``."""
+    return F.softplus(-real_logits).mean() + F.softplus(fake_logits).mean()
+
+
+def r1_penalty(real_logits: Tensor, real_inputs: list[Tensor]) -> Tensor:
+    """R1: the squared gradient norm of D's output at real inputs (which must require grad)."""
+    grads = torch.autograd.grad(real_logits.sum(), real_inputs, create_graph=True)
+    return sum(g.pow(2).flatten(1).sum(dim=1).mean() for g in grads)
+
+
+# --- the extrinsic (co-occurrence) loss ---------------------------------------------------
+
+
+def smoothing_operator(v: np.ndarray, f: np.ndarray) -> Tensor:
+    """``D⁻¹ L`` of ``iep_geom.uniform_laplacian`` as a sparse torch matrix: one smoothing step
+    is ``x ← x + λ (D⁻¹ L) x`` (the mean of the one-ring minus x)."""
+    lap = iep_geom.uniform_laplacian(v, f)
+    degree = -lap.diagonal()
+    step = sp.diags(1.0 / np.where(degree > 0, degree, 1.0)) @ lap
+    coo = step.tocoo()
+    indices = torch.from_numpy(np.vstack([coo.row, coo.col]).astype(np.int64))
+    values = torch.from_numpy(coo.data).float()
+    return torch.sparse_coo_tensor(indices, values, coo.shape, check_invariants=True)
+
+
+def smooth(x: Tensor, operator: Tensor, iterations: int, lam: float = 0.5) -> Tensor:
+    """Differentiable Laplacian smoothing of ``x [B, N, 3]`` (the same step as
+    ``iep_geom.smooth``), so that gradients reach whatever made ``x``."""
+    for _ in range(iterations):
+        x = x + lam * torch.stack([torch.sparse.mm(operator, xi) for xi in x])
+    return x
+
+
+def poisson_disk_vertices(v: np.ndarray, radius: float, rng: np.random.Generator) -> np.ndarray:
+    """Vertices at least ``radius`` apart (Euclidean), by dart throwing over a random order."""
+    chosen: list[int] = []
+    for i in rng.permutation(len(v)):
+        if all(np.linalg.norm(v[i] - v[j]) >= radius for j in chosen):
+            chosen.append(int(i))
+    return np.array(chosen, dtype=np.int64)
+
+
+def patch_indices(v: np.ndarray, f: np.ndarray, centres: np.ndarray, k: int) -> np.ndarray:
+    """``[C, k]`` vertex indices of the k nearest vertices (by edge-graph distance) of each
+    centre."""
+    graph = iep_geom.GeodesicGraph(v, f)
+    return np.stack([graph.patch(int(c), k) for c in centres])
+
+
+def centred_patches(x: Tensor, indices: np.ndarray) -> Tensor:
+    """``[B, C, k, 3]`` patches of ``x [B, N, 3]``, each centred on its mean and scaled to unit
+    RMS radius, so that D_Lap judges the local shape of a pose, not position or body size."""
+    p = x[:, torch.from_numpy(indices)]
+    p = p - p.mean(dim=2, keepdim=True)
+    return p / p.pow(2).sum(dim=-1).mean(dim=2, keepdim=True).sqrt().unsqueeze(-1).clamp_min(1e-8)
+
+
+@dataclass(frozen=True)
+class ExtrinsicSample:
+    """One draw of D_Lap's inputs: smoothing iteration counts (the judged mesh's and the
+    references') and the patches' vertex indices."""
+
+    judged_iterations: int
+    reference_iterations: tuple[int, ...]
+    indices: np.ndarray  # [C, k]
+
+
+def draw_extrinsic(
+    v: np.ndarray,
+    f: np.ndarray,
+    rng: np.random.Generator,
+    references: int = 3,
+    patches: int = 4,
+    k: int = 64,
+    max_iterations: int = 100,
+) -> ExtrinsicSample:
+    """Random smoothing counts from ``1..=max_iterations`` and Poisson-disk patch centres."""
+    extent = float((v.max(axis=0) - v.min(axis=0)).max())
+    centres = poisson_disk_vertices(v, extent / 4, rng)[:patches]
+    counts = rng.integers(1, max_iterations + 1, size=references + 1)
+    return ExtrinsicSample(
+        int(counts[0]), tuple(int(c) for c in counts[1:]), patch_indices(v, f, centres, k)
+    )
+
+
+def cooccurrence_logits(
+    d_lap: CooccurrenceDiscriminator,
+    judged: Tensor,
+    pose_source: Tensor,
+    operator: Tensor,
+    sample: ExtrinsicSample,
+) -> Tensor:
+    """D_Lap's logits ``[B · C]``: patches of a smoothing of ``judged`` against the same
+    patches of smoothings of ``pose_source``, one logit per patch."""
+    b, c, k = judged.shape[0], *sample.indices.shape
+    judged_p = centred_patches(smooth(judged, operator, sample.judged_iterations), sample.indices)
+    refs = torch.stack(
+        [
+            centred_patches(smooth(pose_source, operator, n), sample.indices)
+            for n in sample.reference_iterations
+        ],
+        dim=2,
+    )  # [B, C, R, k, 3]
+    return d_lap(judged_p.reshape(b * c, k, 3), refs.reshape(b * c, -1, k, 3))
+
+
+def extrinsic_generator_loss(
+    d_lap: CooccurrenceDiscriminator,
+    fake: Tensor,
+    pose_source: Tensor,
+    operator: Tensor,
+    sample: ExtrinsicSample,
+) -> Tensor:
+    """The extrinsic loss for G: the swapped mesh's smoothed patches must pass for the pose
+    source's own (non-saturating); its gradient reaches G through the differentiable
+    smoothing."""
+    return generator_gan_loss(cooccurrence_logits(d_lap, fake, pose_source, operator, sample))
+
+
+# --- the intrinsic (regional geodesic) loss ------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GeodesicTargets:
+    """For one shape source: the top-ranked patches' shortest paths (pair × edge incidence,
+    stacked over patches) and their geodesic lengths on the shape source."""
+
+    incidence: Tensor  # sparse [pairs, edges]
+    edges: Tensor  # [edges, 2]
+    lengths: Tensor  # [pairs]
+
+
+def geodesic_targets(
+    output: np.ndarray, shape: np.ndarray, f: np.ndarray, seeds: int = 4, k: int = 300
+) -> GeodesicTargets:
+    """Re-ranks with ``distortion_ranking_pair(output, shape)``, takes the top ``seeds`` vertices,
+    and builds their patches' path incidence on the shape source (whose path lengths are the
+    targets)."""
+    graph = iep_geom.GeodesicGraph(shape, f)
+    top = iep_geom.top_n(graph.distortion_ranking_pair(output, shape), seeds)
+    edges = iep_geom.edges(f)
+    edge_lengths = np.linalg.norm(shape[edges[:, 0]] - shape[edges[:, 1]], axis=1)
+    blocks = [graph.path_incidence(graph.patch(int(s), k)) for s in top]
+    incidence = sp.vstack(blocks).tocoo()
+    indices = torch.from_numpy(np.vstack([incidence.row, incidence.col]).astype(np.int64))
+    matrix = torch.sparse_coo_tensor(
+        indices, torch.from_numpy(incidence.data), incidence.shape, check_invariants=True
+    )
+    return GeodesicTargets(
+        matrix.coalesce(),
+        torch.from_numpy(edges),
+        torch.from_numpy((incidence.tocsr() @ edge_lengths).astype(np.float32)),
+    )
+
+
+def intrinsic_loss(output: Tensor, targets: GeodesicTargets) -> Tensor:
+    """Mean |path length on ``output [N, 3]`` − geodesic on the shape source| over every pair
+    of every patch, relative to the mean geodesic: 0 for an isometry of the shape source."""
+    e = targets.edges
+    lengths = (output[e[:, 0]] - output[e[:, 1]]).norm(dim=-1)
+    paths = torch.sparse.mm(targets.incidence, lengths.unsqueeze(1)).squeeze(1)
+    return (paths - targets.lengths).abs().mean() / targets.lengths.mean()

@@ -1,0 +1,165 @@
+"""The losses are wired: gradients reach G, the discriminators learn, the intrinsic loss
+measures non-isometry, and a short run lowers the reconstruction loss."""
+
+import iep_geom
+import numpy as np
+import pytest
+import torch
+
+from iep_train.data.bodies import Subject, pose_bodies, topology
+from iep_train.data.poses import named_poses
+from iep_train.losses import (
+    centred_patches,
+    cooccurrence_logits,
+    discriminator_gan_loss,
+    draw_extrinsic,
+    extrinsic_generator_loss,
+    generator_gan_loss,
+    geodesic_targets,
+    intrinsic_loss,
+    poisson_disk_vertices,
+    r1_penalty,
+    reconstruction_loss,
+    smooth,
+    smoothing_operator,
+)
+from iep_train.model import CPU, CooccurrenceDiscriminator, Discriminator, Encoder, Generator
+
+
+@pytest.fixture(scope="module")
+def bodies() -> tuple[torch.Tensor, torch.Tensor, np.ndarray]:
+    """Two subjects in two poses each on the 2,500 topology, bounding-box centred."""
+    t = topology("2500")
+    poses = named_poses()
+    meshes = []
+    for subject in [Subject(0.2, 0.7, 0.5, 0.4, 0.5, 0.5), Subject(0.9, 0.6, 0.6, 0.6, 0.4, 0.5)]:
+        v = t.map(pose_bodies(subject, [poses["lunge_left"], poses["t_pose"]]))
+        meshes.append(v - (v.max(axis=1, keepdims=True) + v.min(axis=1, keepdims=True)) / 2)
+    v = torch.from_numpy(np.concatenate(meshes).astype(np.float32))
+    return v[[0, 3]], v[[2, 1]], t.faces  # pose sources, shape sources (other subject)
+
+
+def networks(seed: int = 0) -> tuple:
+    torch.manual_seed(seed)
+    return Encoder(CPU), Generator(CPU), Discriminator(CPU), CooccurrenceDiscriminator(CPU)
+
+
+def grad_norm(module: torch.nn.Module) -> float:
+    return sum(float(p.grad.abs().sum()) for p in module.parameters() if p.grad is not None)
+
+
+def test_smoothing_in_torch_is_iep_geoms(bodies) -> None:
+    pose, _, f = bodies
+    v = pose[0].numpy()
+    op = smoothing_operator(v, f)
+    for n in [1, 7]:
+        ours = smooth(pose[:1], op, n)[0].numpy()
+        np.testing.assert_allclose(ours, iep_geom.smooth(v, f, n), atol=1e-5)
+
+
+def test_poisson_disk_centres_keep_their_distance(bodies) -> None:
+    v = bodies[0][0].numpy()
+    centres = poisson_disk_vertices(v, 0.3, np.random.default_rng(0))
+    d = np.linalg.norm(v[centres][:, None] - v[centres][None], axis=-1)
+    assert len(centres) >= 4 and d[~np.eye(len(centres), dtype=bool)].min() >= 0.3
+
+
+def test_centred_patches_have_unit_rms_radius(bodies) -> None:
+    pose = bodies[0]
+    indices = np.array([[0, 1, 2, 3, 4, 5], [10, 11, 12, 13, 14, 15]])
+    p = centred_patches(pose * 7.0 + 3.0, indices)
+    assert p.shape == (2, 2, 6, 3)
+    torch.testing.assert_close(p.mean(dim=2), torch.zeros(2, 2, 3), atol=1e-5, rtol=0)
+    torch.testing.assert_close(p.pow(2).sum(-1).mean(-1), torch.ones(2, 2), atol=1e-5, rtol=0)
+
+
+def test_the_extrinsic_loss_sends_a_gradient_to_g(bodies) -> None:
+    pose, shape, f = bodies
+    e, g, _, d_lap = networks()
+    op = smoothing_operator(pose[0].numpy(), f)
+    sample = draw_extrinsic(
+        pose[0].numpy(),
+        f,
+        np.random.default_rng(1),
+        references=2,
+        patches=2,
+        k=32,
+        max_iterations=10,
+    )
+    fake = g(e(pose), shape)
+    extrinsic_generator_loss(d_lap, fake, pose, op, sample).backward()
+    assert grad_norm(g) > 0 and grad_norm(e) > 0
+
+
+def test_the_intrinsic_loss_sends_a_gradient_to_g(bodies) -> None:
+    pose, shape, f = bodies
+    e, g, _, _ = networks()
+    fake = g(e(pose), shape)
+    targets = geodesic_targets(fake[0].detach().numpy(), shape[0].numpy(), f, seeds=2, k=40)
+    intrinsic_loss(fake[0], targets).backward()
+    assert grad_norm(g) > 0
+
+
+def test_the_intrinsic_loss_is_zero_for_the_shape_and_grows_with_stretch(bodies) -> None:
+    _, shape, f = bodies
+    s = shape[0]
+    targets = geodesic_targets(s.numpy(), s.numpy(), f, seeds=4, k=300)
+    assert float(intrinsic_loss(s, targets)) < 1e-5
+    rotation = torch.tensor([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    assert float(intrinsic_loss(s @ rotation.T + 2.0, targets)) < 1e-5  # an isometry
+    mild = intrinsic_loss(s * torch.tensor([1.0, 1.0, 1.1]), targets)
+    strong = intrinsic_loss(s * torch.tensor([1.0, 1.0, 1.4]), targets)
+    assert 0.01 < float(mild) < float(strong)
+
+
+def test_both_discriminators_learn_from_one_step(bodies) -> None:
+    pose, shape, f = bodies
+    e, g, d, d_lap = networks()
+    op = smoothing_operator(pose[0].numpy(), f)
+    sample = draw_extrinsic(
+        pose[0].numpy(),
+        f,
+        np.random.default_rng(2),
+        references=2,
+        patches=2,
+        k=32,
+        max_iterations=10,
+    )
+    before = [p.detach().clone() for p in [*d.parameters(), *d_lap.parameters()]]
+    with torch.no_grad():
+        fake = g(e(pose), shape)
+    real = shape.clone().requires_grad_(True)
+    real_logits = d(real)
+    loss = discriminator_gan_loss(real_logits, d(fake)) + 0.1 * r1_penalty(real_logits, [real])
+    real_pairs = cooccurrence_logits(d_lap, pose, pose, op, sample)
+    fake_pairs = cooccurrence_logits(d_lap, fake, pose, op, sample)
+    loss = loss + discriminator_gan_loss(real_pairs, fake_pairs)
+    optimiser = torch.optim.Adam([*d.parameters(), *d_lap.parameters()], lr=1e-3)
+    loss.backward()
+    optimiser.step()
+    after = [*d.parameters(), *d_lap.parameters()]
+    changed = [not torch.equal(a, b) for a, b in zip(before, after, strict=True)]
+    n_d = len(list(d.parameters()))
+    assert any(changed[:n_d]) and any(changed[n_d:])
+
+
+def test_thirty_iterations_lower_the_reconstruction_loss(bodies) -> None:
+    pose, shape, _ = bodies
+    meshes = torch.cat([pose, shape])
+    e, g, d, _ = networks(3)
+    optimiser = torch.optim.Adam([*e.parameters(), *g.parameters()], lr=1e-3, betas=(0.0, 0.99))
+    d_optimiser = torch.optim.Adam(d.parameters(), lr=1e-4, betas=(0.0, 0.99))
+    losses = []
+    for _ in range(30):
+        output = g(e(meshes), meshes)
+        rec = reconstruction_loss(output, meshes)
+        loss = rec + 0.01 * generator_gan_loss(d(output))
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        d_loss = discriminator_gan_loss(d(meshes), d(output.detach()))
+        d_optimiser.zero_grad()
+        d_loss.backward()
+        d_optimiser.step()
+        losses.append(rec.item())
+    assert np.mean(losses[-5:]) < 0.5 * np.mean(losses[:5]), losses
