@@ -44,6 +44,15 @@ def networks(seed: int = 0) -> tuple:
     return Encoder(CPU), Generator(CPU), Discriminator(CPU), CooccurrenceDiscriminator(CPU)
 
 
+def small_extrinsic(pose: torch.Tensor, f: np.ndarray, seed: int) -> tuple:
+    """The smoothing operator and a small D_Lap sample (2 patches of 32, 2 references)."""
+    v = pose[0].numpy()
+    sample = draw_extrinsic(
+        v, f, np.random.default_rng(seed), references=2, patches=2, k=32, max_iterations=10
+    )
+    return smoothing_operator(v, f), sample
+
+
 def grad_norm(module: torch.nn.Module) -> float:
     return sum(float(p.grad.abs().sum()) for p in module.parameters() if p.grad is not None)
 
@@ -76,16 +85,7 @@ def test_centred_patches_have_unit_rms_radius(bodies) -> None:
 def test_the_extrinsic_loss_sends_a_gradient_to_g(bodies) -> None:
     pose, shape, f = bodies
     e, g, _, d_lap = networks()
-    op = smoothing_operator(pose[0].numpy(), f)
-    sample = draw_extrinsic(
-        pose[0].numpy(),
-        f,
-        np.random.default_rng(1),
-        references=2,
-        patches=2,
-        k=32,
-        max_iterations=10,
-    )
+    op, sample = small_extrinsic(pose, f, 1)
     fake = g(e(pose), shape)
     extrinsic_generator_loss(d_lap, fake, pose, op, sample).backward()
     assert grad_norm(g) > 0 and grad_norm(e) > 0
@@ -115,16 +115,7 @@ def test_the_intrinsic_loss_is_zero_for_the_shape_and_grows_with_stretch(bodies)
 def test_both_discriminators_learn_from_one_step(bodies) -> None:
     pose, shape, f = bodies
     e, g, d, d_lap = networks()
-    op = smoothing_operator(pose[0].numpy(), f)
-    sample = draw_extrinsic(
-        pose[0].numpy(),
-        f,
-        np.random.default_rng(2),
-        references=2,
-        patches=2,
-        k=32,
-        max_iterations=10,
-    )
+    op, sample = small_extrinsic(pose, f, 2)
     before = [p.detach().clone() for p in [*d.parameters(), *d_lap.parameters()]]
     with torch.no_grad():
         fake = g(e(pose), shape)
