@@ -68,11 +68,17 @@ def smooth(x: Tensor, operator: Tensor, iterations: int, lam: float = 0.5) -> Te
 
 
 def poisson_disk_vertices(v: np.ndarray, radius: float, rng: np.random.Generator) -> np.ndarray:
-    """Vertices at least ``radius`` apart (Euclidean), by dart throwing over a random order."""
+    """Vertices at least ``radius`` apart (Euclidean), by dart throwing over a random order: a
+    vertex is kept unless an earlier kept one lies within ``radius``. Each kept vertex rules
+    out its neighbourhood in one vectorised step, so the loop runs once per kept vertex."""
+    order = rng.permutation(len(v))
+    alive = np.ones(len(v), dtype=bool)
     chosen: list[int] = []
-    for i in rng.permutation(len(v)):
-        if all(np.linalg.norm(v[i] - v[j]) >= radius for j in chosen):
-            chosen.append(int(i))
+    while alive.any():
+        i = order[np.argmax(alive[order])]  # the first vertex in order not yet ruled out
+        chosen.append(int(i))
+        alive &= np.linalg.norm(v - v[i], axis=1) >= radius
+        alive[i] = False
     return np.array(chosen, dtype=np.int64)
 
 

@@ -73,9 +73,13 @@ def anny_model():  # noqa: ANN201 (anny's type)
     return anny.Anny(rig="anny", topology="anny-noeyes-notongue", pose_parameterization="local-ref")
 
 
+@cache
 def reference_faces() -> np.ndarray:
-    """The full-resolution anny faces (13,348 vertices, 26,692 triangles)."""
-    return anny_model().faces.detach().numpy().astype(np.int64)
+    """The full-resolution anny faces (13,348 vertices, 26,692 triangles), computed once and
+    read-only (every :meth:`Topology.map` indexes them)."""
+    faces = anny_model().faces.detach().numpy().astype(np.int64)
+    faces.flags.writeable = False
+    return faces
 
 
 def pose_bodies(subject: Subject, poses: list[Pose]) -> np.ndarray:
@@ -140,6 +144,7 @@ def decimate(vertices: np.ndarray, faces: np.ndarray, target: int) -> tuple[np.n
     stays manifold at these sizes), searching the face target that gives that count."""
     import fast_simplification
 
+    faces = np.array(faces)  # a writeable copy: fast-simplification refuses read-only arrays
     face_target = 2 * (target - 2)  # a closed genus-0 surface has F = 2 (V − 2)
     for _ in range(40):
         v, f = fast_simplification.simplify(vertices, faces, target_count=face_target, agg=3)

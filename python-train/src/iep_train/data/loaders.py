@@ -187,7 +187,8 @@ class Dfaust(MeshDataset):
                         f"{path}: mixed topologies: its faces differ from {paths[0]}'s"
                     )
                 faces = f
-                for key in sorted(k for k in h5 if k != "faces"):
+                keys = sorted(k for k in h5 if k != "faces")
+                for key in keys:
                     subject, _, sequence = key.partition("_")
                     shape = h5[key].shape
                     if not sequence or not subject.isdigit() or len(shape) != 3 or shape[1] != 3:
@@ -208,7 +209,7 @@ class Dfaust(MeshDataset):
                         names.append(f"{key}/{frame}")
                         subjects.append(int(subject))
                         poses.append(f"{sequence}/{frame}")
-                first = np.asarray(h5[sorted(k for k in h5 if k != "faces")[0]][:, :, 0])
+                first = np.asarray(h5[keys[0]][:, :, 0])
                 check_mesh(first.astype(np.float32), faces, f"{path}")
         super().__init__(faces, names, subjects, poses)
 

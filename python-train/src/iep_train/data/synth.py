@@ -155,6 +155,7 @@ def write_samples(out: Path) -> list[Path]:
         ("b.obj", Subject(0.1, 0.75, 0.3, 0.7, 0.4, 0.5), "standing"),
     ]
     by_name = {p.name: p for p in POSES}
+    Path(out).mkdir(parents=True, exist_ok=True)
     paths = []
     for file, subject, pose in samples:
         v = topo.map(pose_bodies(subject, [by_name[pose]]))[0].astype(np.float32)
