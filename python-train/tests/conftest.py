@@ -4,7 +4,19 @@ import iep_geom
 import numpy as np
 import pytest
 
+from iep_train.data.synth import SynthConfig, generate
+
 REPO = Path(__file__).resolve().parents[2]
+
+#: A small synthetic set: 3 subjects in the named poses and 2 random ones, 2,500 vertices.
+SMALL = SynthConfig(subjects=3, random_poses=2, topology="2500", seed=11, preview_count=4)
+
+
+@pytest.fixture(scope="session")
+def synth_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("synth")
+    generate(root, SMALL)
+    return root
 
 
 @pytest.fixture(scope="session")

@@ -8,6 +8,7 @@ import h5py
 import iep_geom
 import numpy as np
 import pytest
+from conftest import SMALL
 
 from iep_train.data.bodies import (
     Subject,
@@ -93,15 +94,6 @@ def test_unknown_topology_is_named() -> None:
 
 
 # --- the generator --------------------------------------------------------------------------
-
-SMALL = SynthConfig(subjects=3, random_poses=2, topology="2500", seed=11, preview_count=4)
-
-
-@pytest.fixture(scope="module")
-def synth_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    root = tmp_path_factory.mktemp("synth")
-    generate(root, SMALL)
-    return root
 
 
 def test_generation_is_deterministic(synth_set: Path, tmp_path: Path) -> None:

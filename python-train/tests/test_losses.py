@@ -20,6 +20,7 @@ from iep_train.losses import (
     poisson_disk_vertices,
     r1_penalty,
     reconstruction_loss,
+    reference_patches,
     smooth,
     smoothing_operator,
 )
@@ -87,7 +88,8 @@ def test_the_extrinsic_loss_sends_a_gradient_to_g(bodies) -> None:
     e, g, _, d_lap = networks()
     op, sample = small_extrinsic(pose, f, 1)
     fake = g(e(pose), shape)
-    extrinsic_generator_loss(d_lap, fake, pose, op, sample).backward()
+    refs = reference_patches(pose, op, sample)
+    extrinsic_generator_loss(d_lap, fake, refs, op, sample).backward()
     assert grad_norm(g) > 0 and grad_norm(e) > 0
 
 
@@ -122,8 +124,9 @@ def test_both_discriminators_learn_from_one_step(bodies) -> None:
     real = shape.clone().requires_grad_(True)
     real_logits = d(real)
     loss = discriminator_gan_loss(real_logits, d(fake)) + 0.1 * r1_penalty(real_logits, [real])
-    real_pairs = cooccurrence_logits(d_lap, pose, pose, op, sample)
-    fake_pairs = cooccurrence_logits(d_lap, fake, pose, op, sample)
+    refs = reference_patches(pose, op, sample)
+    real_pairs = cooccurrence_logits(d_lap, pose, refs, op, sample)
+    fake_pairs = cooccurrence_logits(d_lap, fake, refs, op, sample)
     loss = loss + discriminator_gan_loss(real_pairs, fake_pairs)
     optimiser = torch.optim.Adam([*d.parameters(), *d_lap.parameters()], lr=1e-3)
     loss.backward()

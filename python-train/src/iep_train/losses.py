@@ -61,10 +61,13 @@ def smoothing_operator(v: np.ndarray, f: np.ndarray) -> Tensor:
 
 def smooth(x: Tensor, operator: Tensor, iterations: int, lam: float = 0.5) -> Tensor:
     """Differentiable Laplacian smoothing of ``x [B, N, 3]`` (the same step as
-    ``iep_geom.smooth``), so that gradients reach whatever made ``x``."""
+    ``iep_geom.smooth``), so that gradients reach whatever made ``x``. The batch is smoothed
+    as one ``[N, 3B]`` matrix: one sparse product per step."""
+    b, n, _ = x.shape
+    y = x.transpose(0, 1).reshape(n, 3 * b)
     for _ in range(iterations):
-        x = x + lam * torch.stack([torch.sparse.mm(operator, xi) for xi in x])
-    return x
+        y = y + lam * torch.sparse.mm(operator, y)
+    return y.reshape(n, b, 3).transpose(0, 1)
 
 
 def poisson_disk_vertices(v: np.ndarray, radius: float, rng: np.random.Generator) -> np.ndarray:
@@ -125,38 +128,44 @@ def draw_extrinsic(
     )
 
 
-def cooccurrence_logits(
-    d_lap: CooccurrenceDiscriminator,
-    judged: Tensor,
-    pose_source: Tensor,
-    operator: Tensor,
-    sample: ExtrinsicSample,
-) -> Tensor:
-    """D_Lap's logits ``[B · C]``: patches of a smoothing of ``judged`` against the same
-    patches of smoothings of ``pose_source``, one logit per patch."""
-    b, c, k = judged.shape[0], *sample.indices.shape
-    judged_p = centred_patches(smooth(judged, operator, sample.judged_iterations), sample.indices)
-    refs = torch.stack(
+def reference_patches(pose_source: Tensor, operator: Tensor, sample: ExtrinsicSample) -> Tensor:
+    """``[B, C, R, k, 3]``: the sample's patches of each reference smoothing of the pose
+    source, computed once per iteration and shared by D_Lap's real, fake and G terms."""
+    return torch.stack(
         [
             centred_patches(smooth(pose_source, operator, n), sample.indices)
             for n in sample.reference_iterations
         ],
         dim=2,
-    )  # [B, C, R, k, 3]
-    return d_lap(judged_p.reshape(b * c, k, 3), refs.reshape(b * c, -1, k, 3))
+    )
+
+
+def cooccurrence_logits(
+    d_lap: CooccurrenceDiscriminator,
+    judged: Tensor,
+    references: Tensor,
+    operator: Tensor,
+    sample: ExtrinsicSample,
+) -> Tensor:
+    """D_Lap's logits ``[B · C]``: patches of a smoothing of ``judged`` against the same
+    patches of smoothings of the pose source (:func:`reference_patches`), one logit per
+    patch."""
+    b, c, k = judged.shape[0], *sample.indices.shape
+    judged_p = centred_patches(smooth(judged, operator, sample.judged_iterations), sample.indices)
+    return d_lap(judged_p.reshape(b * c, k, 3), references.reshape(b * c, -1, k, 3))
 
 
 def extrinsic_generator_loss(
     d_lap: CooccurrenceDiscriminator,
     fake: Tensor,
-    pose_source: Tensor,
+    references: Tensor,
     operator: Tensor,
     sample: ExtrinsicSample,
 ) -> Tensor:
     """The extrinsic loss for G: the swapped mesh's smoothed patches must pass for the pose
     source's own (non-saturating); its gradient reaches G through the differentiable
     smoothing."""
-    return generator_gan_loss(cooccurrence_logits(d_lap, fake, pose_source, operator, sample))
+    return generator_gan_loss(cooccurrence_logits(d_lap, fake, references, operator, sample))
 
 
 # --- the intrinsic (regional geodesic) loss ------------------------------------------------
@@ -173,25 +182,36 @@ class GeodesicTargets:
 
 
 def geodesic_targets(
-    output: np.ndarray, shape: np.ndarray, f: np.ndarray, seeds: int = 4, k: int = 300
+    output: np.ndarray,
+    shape: np.ndarray,
+    f: np.ndarray,
+    seeds: int = 4,
+    k: int = 300,
+    rng: np.random.Generator | None = None,
 ) -> GeodesicTargets:
-    """Re-ranks with ``distortion_ranking_pair(output, shape)``, takes the top ``seeds`` vertices,
-    and builds their patches' path incidence on the shape source (whose path lengths are the
-    targets)."""
+    """Re-ranks with ``distortion_ranking_pair(output, shape)``, takes the top ``seeds`` vertices
+    (or, given ``rng``, random ones: the paper's ablation), and builds their patches' path
+    incidence on the shape source (whose path lengths are the targets)."""
     graph = iep_geom.GeodesicGraph(shape, f)
-    top = iep_geom.top_n(graph.distortion_ranking_pair(output, shape), seeds)
+    if rng is None:
+        top = iep_geom.top_n(graph.distortion_ranking_pair(output, shape), seeds)
+    else:
+        top = rng.choice(len(shape), size=seeds, replace=False)
     edges = iep_geom.edges(f)
     edge_lengths = np.linalg.norm(shape[edges[:, 0]] - shape[edges[:, 1]], axis=1)
-    blocks = [graph.path_incidence(graph.patch(int(s), k)) for s in top]
-    incidence = sp.vstack(blocks).tocoo()
-    indices = torch.from_numpy(np.vstack([incidence.row, incidence.col]).astype(np.int64))
-    matrix = torch.sparse_coo_tensor(
-        indices, torch.from_numpy(incidence.data), incidence.shape, check_invariants=True
+    incidence = sp.vstack([graph.path_incidence(graph.patch(int(s), k)) for s in top], "csr")
+    rows = np.repeat(np.arange(incidence.shape[0]), np.diff(incidence.indptr))
+    matrix = torch.sparse_coo_tensor(  # CSR order is COO's coalesced order: no sort needed
+        torch.from_numpy(np.vstack([rows, incidence.indices]).astype(np.int64)),
+        torch.from_numpy(incidence.data),
+        incidence.shape,
+        is_coalesced=True,
+        check_invariants=False,
     )
     return GeodesicTargets(
-        matrix.coalesce(),
+        matrix,
         torch.from_numpy(edges),
-        torch.from_numpy((incidence.tocsr() @ edge_lengths).astype(np.float32)),
+        torch.from_numpy((incidence @ edge_lengths).astype(np.float32)),
     )
 
 

@@ -40,9 +40,10 @@ class ModelConfig:
 PAPER = ModelConfig()
 #: Small enough to train on a 2-core CPU.
 CPU = ModelConfig(
-    pose_dim=256,
-    generator_widths=(256, 128, 64),
-    discriminator_widths=(64, 128, 128),
+    pose_dim=128,
+    encoder_widths=(64, 128),
+    generator_widths=(128, 64, 32),
+    discriminator_widths=(32, 64, 128),
     discriminator_hidden=64,
 )
 CONFIGS = {"paper": PAPER, "cpu": CPU}

@@ -1,0 +1,234 @@
+"""Training: the schedule turns the losses on stage by stage, the ablations turn them off, a
+short run lowers the reconstruction loss, --resume continues bit for bit, Ctrl-C leaves a
+checkpoint, the unsupervised path never reads ground truth, two gloo processes stay in sync,
+and the export of a run reloads equal to the eager EMA networks."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import warnings
+from dataclasses import replace
+from pathlib import Path
+
+import iep_geom
+import numpy as np
+import pytest
+import torch
+from conftest import REPO
+
+from iep_train.export import export_run
+from iep_train.model import CONFIGS, Encoder, Generator
+from iep_train.train import TRAIN_CONFIGS, Distributed, TrainConfig, Trainer, main
+
+#: Tiny D_Lap and geodesic patches and few smoothing steps, so that a test iteration is fast.
+TINY = replace(
+    TRAIN_CONFIGS["cpu"],
+    stages=(2, 2, 2),
+    batch_size=2,
+    extrinsic_references=2,
+    extrinsic_patches=2,
+    extrinsic_patch_size=16,
+    max_smoothing=4,
+    intrinsic_seeds=2,
+    intrinsic_patch_size=40,
+    checkpoint_every=1000,
+    log_every=1,
+)
+
+
+def config_file(tmp_path: Path, config: TrainConfig = TINY) -> str:
+    path = tmp_path / "tiny.json"
+    path.write_text(json.dumps(config.to_json()))
+    return str(path)
+
+
+def data_out(data: Path, run: Path) -> list[str]:
+    return ["--data", str(data), "--out", str(run)]
+
+
+def checkpoint(run: Path) -> dict:
+    return torch.load(run / "checkpoint.pt", weights_only=False)
+
+
+def assert_states_equal(a: object, b: object, where: str = "") -> None:
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for k in a:
+            assert_states_equal(a[k], b[k], f"{where}/{k}")
+    elif isinstance(a, list | tuple):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_states_equal(x, y, f"{where}/{i}")
+    elif isinstance(a, torch.Tensor):
+        assert torch.equal(a, b), where
+    else:
+        assert a == b, where
+
+
+def test_stages_switch_the_losses_on_and_ablations_off(synth_set: Path, tmp_path: Path) -> None:
+    def keys_by_stage(config: TrainConfig) -> list[set[str]]:
+        trainer = Trainer(config, synth_set, tmp_path, Distributed())
+        seen = []
+        for _ in range(config.iterations):
+            seen.append(set(trainer.step()))
+            trainer.iteration += 1
+        return seen[::2]
+
+    base = {"d", "rec", "gan_rec"}
+    stage2 = base | {"gan_transfer", "extrinsic", "d_lap"}
+    assert keys_by_stage(TINY) == [base, stage2, stage2 | {"intrinsic"}]
+    ablated = replace(TINY, use_dlap=False, use_geodesic=False)
+    plain = base | {"gan_transfer"}
+    assert keys_by_stage(ablated) == [base, plain, plain]
+    assert TINY.stage(0) == 1 and TINY.stage(2) == 2 and TINY.stage(4) == 3
+
+
+def test_random_seeds_ablation_changes_the_geodesic_patches(
+    synth_set: Path, tmp_path: Path
+) -> None:
+    trainer = Trainer(TINY, synth_set, tmp_path, Distributed())
+    pose, shape, _ = trainer.batches.draw()
+    with torch.no_grad():
+        swap = trainer.nets.generator(trainer.nets.encoder(pose), shape)
+    adaptive = float(trainer.intrinsic(swap, shape))
+    trainer.config = replace(TINY, adaptive_seeds=False)
+    random = float(trainer.intrinsic(swap, shape))
+    assert adaptive > 0 and random > 0 and adaptive != random
+
+
+def test_thirty_iterations_lower_the_reconstruction_loss(synth_set: Path, tmp_path: Path) -> None:
+    config = replace(TINY, stages=(30, 0, 0), lr=1e-3)
+    trainer = Trainer(config, synth_set, tmp_path, Distributed())
+    rec = []
+    for _ in range(30):
+        rec.append(trainer.step()["rec"])
+        trainer.iteration += 1
+    assert np.mean(rec[-5:]) < 0.5 * np.mean(rec[:5]), rec
+
+
+def test_resume_continues_exactly(synth_set: Path, tmp_path: Path) -> None:
+    config = config_file(tmp_path)
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    main(["--config", config, "--data", str(synth_set), "--out", str(straight)])
+    main(["--config", config, "--data", str(synth_set), "--out", str(split), "--stop-at", "3"])
+    assert checkpoint(split)["iteration"] == 3
+    main(["--resume", str(split)])
+    a, b = checkpoint(straight), checkpoint(split)
+    assert a["iteration"] == b["iteration"] == 6
+    assert_states_equal(a, b)
+    saved = json.loads((split / "config.json").read_text())
+    assert saved["data"] == str(synth_set) and saved["stages"] == [2, 2, 2]
+    assert list((split / "tensorboard").glob("events.out.tfevents.*"))
+    with pytest.raises(SystemExit, match="already holds a run"):
+        main(["--config", config, "--data", str(synth_set), "--out", str(split)])
+
+
+def test_ctrl_c_writes_a_checkpoint(synth_set: Path, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    config = config_file(tmp_path, replace(TINY, stages=(100_000, 0, 0)))
+    process = subprocess.Popen(
+        [sys.executable, "-m", "iep_train.train", "--config", config, *data_out(synth_set, run)],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 120
+    while not list(run.glob("tensorboard/events.*")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(2.0)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert "interrupted" in err
+    state = checkpoint(run)
+    assert 0 < state["iteration"] < 100_000
+
+
+def test_unsupervised_training_never_reads_ground_truth(synth_set: Path, tmp_path: Path) -> None:
+    blind = tmp_path / "blind"
+    shutil.copytree(synth_set, blind)
+    (blind / "ground_truth.json").unlink()
+    config = config_file(tmp_path)
+    main(["--config", config, "--data", str(blind), "--out", str(tmp_path / "run")])
+    assert checkpoint(tmp_path / "run")["iteration"] == 6
+    with pytest.raises(FileNotFoundError, match=r"ground_truth\.json"):
+        main(
+            ["--config", config, "--supervised", "--data", str(blind), "--out", str(tmp_path / "s")]
+        )
+
+
+def test_supervised_reference_learns_the_pairs(synth_set: Path, tmp_path: Path) -> None:
+    config = replace(TINY, stages=(30, 0, 0), lr=1e-3, supervised=True)
+    trainer = Trainer(config, synth_set, tmp_path, Distributed())
+    pose, shape, truth = trainer.batches.draw()
+    ds = trainer.batches
+    for p, s, t in zip(pose, shape, truth, strict=True):
+        i, j, k = (int(torch.where((ds.meshes == x).all(-1).all(-1))[0][0]) for x in (p, s, t))
+        assert ds.subjects[k] == ds.subjects[j] and ds.poses[k] == ds.poses[i]
+    losses = []
+    for _ in range(30):
+        losses.append(trainer.step()["supervised"])
+        trainer.iteration += 1
+    assert np.mean(losses[-5:]) < np.mean(losses[:5]), losses
+
+
+def test_two_gloo_processes_train_in_sync(synth_set: Path, tmp_path: Path) -> None:
+    run = tmp_path / "ddp"
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "CUDA_VISIBLE_DEVICES": ""}
+    result = subprocess.run(
+        [
+            *(sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2"),
+            *("-m", "iep_train.train", "--config", config_file(tmp_path)),
+            *data_out(synth_set, run),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    state = checkpoint(run)
+    assert state["iteration"] == 6
+    assert len(state["rng"]) == 2  # one RNG state per process: each drew its own batches
+    assert state["rng"][0]["numpy"] != state["rng"][1]["numpy"]
+
+
+def test_export_of_a_run_matches_the_eager_ema(synth_set: Path, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    main(["--config", config_file(tmp_path), "--data", str(synth_set), "--out", str(run)])
+    path = export_run(run, tmp_path / "model.pt", evaluation={"note": "figures"})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        model = torch.jit.load(str(path))
+    meta = json.loads(model.metadata())
+    assert meta["training"]["trained"] and meta["training"]["iterations"] == 6
+    assert meta["evaluation"] == {"note": "figures"}
+    assert len(meta["pose_pca"]["mean"]) == CONFIGS["cpu"].pose_dim
+
+    state = checkpoint(run)
+    e, g = Encoder(CONFIGS["cpu"]), Generator(CONFIGS["cpu"])
+    prefix = "module."
+    e.load_state_dict(
+        {k[len(prefix) :]: v for k, v in state["ema_encoder"].items() if k.startswith(prefix)}
+    )
+    g.load_state_dict(
+        {k[len(prefix) :]: v for k, v in state["ema_generator"].items() if k.startswith(prefix)}
+    )
+    e.eval(), g.eval()
+    pose = torch.from_numpy(iep_geom.load_mesh(next((synth_set / "meshes").glob("*.obj")))[0])[None]
+    shape = torch.from_numpy(iep_geom.load_mesh(REPO / "assets" / "b.obj")[0])[None]
+    scale = state["scale"]
+
+    def centre(v: torch.Tensor) -> torch.Tensor:
+        return (v.amax(dim=1, keepdim=True) + v.amin(dim=1, keepdim=True)) / 2
+
+    with torch.no_grad():
+        z = e((pose - centre(pose)) / scale)
+        eager = g(z, (shape - centre(shape)) / scale) * scale + centre(shape)
+        scripted = model(pose, shape)
+    assert pose.shape[1] != shape.shape[1]
+    torch.testing.assert_close(scripted, eager, atol=1e-5, rtol=0)
+    assert not torch.equal(scripted, shape)
