@@ -11,7 +11,11 @@ Vertex tensors are float32 in the mesh's own units; the module centres each mesh
 bounding-box centre and divides by the stored scale, and returns results in the shape
 source's frame. N and M may differ and need not equal the training vertex count.
 
+    python -m iep_train.export runs/NAME -o model.pt [--evaluation report.json]
     python -m iep_train.export --untrained cpu --data MESH_DIR -o model.pt
+
+From a run folder it exports the EMA of E and G from ``checkpoint.pt``, with the pose PCA over
+the run's training split; ``--evaluation`` embeds a report of :mod:`iep_train.evaluate`.
 """
 
 from __future__ import annotations
@@ -121,47 +125,104 @@ def export(
     return path
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(prog="python -m iep_train.export", description=__doc__)
-    parser.add_argument(
-        "--untrained",
-        choices=sorted(CONFIGS),
-        required=True,
-        help="export a freshly initialised network of this config (tests, and "
-        "iep-infer before a trained model exists)",
-    )
-    parser.add_argument(
-        "--data",
-        type=Path,
-        required=True,
-        help="a folder of OBJ/PLY meshes of one topology for the pose PCA",
-    )
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("-o", "--out", type=Path, required=True)
-    args = parser.parse_args()
+def export_run(run: Path, out: Path, evaluation: dict | None = None) -> Path:
+    """Exports a training run's EMA networks (see :mod:`iep_train.train`)."""
+    from torch.optim.swa_utils import AveragedModel
 
-    paths = sorted(p for p in args.data.rglob("*") if p.suffix.lower() in (".obj", ".ply"))
+    from iep_train.data.loaders import SyntheticBodies
+    from iep_train.train import read_config
+
+    config, data = read_config(run)
+    path = run / "checkpoint.pt"
+    if not path.exists():
+        raise ValueError(f"{run}: no checkpoint.pt yet")
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    model = CONFIGS[config.model]
+    encoder, generator = AveragedModel(Encoder(model)), AveragedModel(Generator(model))
+    encoder.load_state_dict(state["ema_encoder"])
+    generator.load_state_dict(state["ema_generator"])
+    dataset = SyntheticBodies(data, "train")
+    meshes = np.stack([dataset.vertices(i) for i in range(len(dataset))])
+    return export(
+        out,
+        encoder.module,
+        generator.module,
+        model,
+        scale=state["scale"],
+        training={
+            "data": str(data),
+            "vertex_count": state["vertex_count"],
+            "trained": True,
+            "iterations": state["iteration"],
+            "supervised": config.supervised,
+            "config": config.to_json(),
+        },
+        training_meshes=torch.from_numpy(meshes),
+        evaluation=evaluation,
+    )
+
+
+def export_untrained(name: str, data: Path, out: Path, seed: int) -> Path:
+    """Exports a freshly initialised network, with the pose PCA over a folder of meshes."""
+    paths = sorted(p for p in data.rglob("*") if p.suffix.lower() in (".obj", ".ply"))
     if not paths:
-        raise SystemExit(f"{args.data}: no OBJ or PLY meshes")
+        raise ValueError(f"{data}: no OBJ or PLY meshes")
     meshes = np.stack([iep_geom.load_mesh(p)[0] for p in paths])
     extent = meshes.max(axis=1) - meshes.min(axis=1)
-    torch.manual_seed(args.seed)
-    config = CONFIGS[args.untrained]
-    path = export(
-        args.out,
+    torch.manual_seed(seed)
+    config = CONFIGS[name]
+    return export(
+        out,
         Encoder(config),
         Generator(config),
         config,
         scale=float(extent.max() / 2),
         training={
-            "data": str(args.data),
+            "data": str(data),
             "vertex_count": int(meshes.shape[1]),
             "trained": False,
-            "seed": args.seed,
+            "seed": seed,
         },
         training_meshes=torch.from_numpy(meshes),
     )
-    print(f"{path}: untrained {args.untrained} network, PCA over {len(paths)} meshes")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m iep_train.export",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("run", type=Path, nargs="?", help="a training run folder")
+    parser.add_argument(
+        "--untrained",
+        choices=sorted(CONFIGS),
+        help="instead of a run: a freshly initialised network of this config (tests, and "
+        "iep-infer before a trained model exists)",
+    )
+    parser.add_argument(
+        "--data", type=Path, help="with --untrained: OBJ/PLY meshes of one topology for the PCA"
+    )
+    parser.add_argument("--evaluation", type=Path, help="a report.json to embed in the metadata")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("-o", "--out", type=Path, required=True)
+    args = parser.parse_args()
+    if (args.run is None) == (args.untrained is None):
+        parser.error("give a run folder or --untrained CONFIG")
+    try:
+        if args.run is not None:
+            evaluation = None
+            if args.evaluation is not None:
+                evaluation = json.loads(args.evaluation.read_text())
+            path = export_run(args.run, args.out, evaluation)
+            print(f"{path}: {args.run} (EMA of E and G)")
+        else:
+            if args.data is None:
+                parser.error("--untrained needs --data")
+            path = export_untrained(args.untrained, args.data, args.out, args.seed)
+            print(f"{path}: untrained {args.untrained} network")
+    except (ValueError, OSError) as e:
+        raise SystemExit(f"error: {e}") from e
 
 
 if __name__ == "__main__":

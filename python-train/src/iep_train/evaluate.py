@@ -1,0 +1,195 @@
+"""Evaluation on a synthetic set's test splits.
+
+    python -m iep_train.evaluate model.pt --data DATA --reference supervised=sup.pt --out DIR
+
+For each test split (``unseen_subjects``: held-out subjects in seen poses; ``unseen_poses``;
+``unseen_both``) it draws pairs (pose source: subject s¹ in pose p; shape source: subject
+s² ≠ s¹ in pose q ≠ p) whose ground truth, s² in pose p, is in the split, and measures for each
+model the disentanglement error (mean vertex L2 to the ground truth after bounding-box
+centring, in the mesh units), PMD (×10⁻⁴) and the geodesic distortion of the result against the
+shape source (``iep_geom``). Rows: the model, the trivial "shape unchanged" baseline and any
+``--reference`` models (a supervised reference is labelled so by its own metadata). Writes
+``report.json`` and ``report.png`` (pose source | shape source | results | ground truth).
+Ground truth is read here, and only here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import iep_geom
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from iep_train.data.loaders import SyntheticBodies
+from iep_train.data.preview import render_grid
+
+SPLITS = ("unseen_subjects", "unseen_poses", "unseen_both")
+#: The trivial baseline's row name.
+UNCHANGED = "shape unchanged"
+
+Transfer = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def pairs(dataset: SyntheticBodies, count: int, rng: np.random.Generator) -> np.ndarray:
+    """Up to ``count`` (pose source, shape source, ground truth) index triples of a labelled
+    split, drawn without repetition."""
+    index = {
+        (s, p): i for i, (s, p) in enumerate(zip(dataset.subjects, dataset.poses, strict=True))
+    }
+    triples = [
+        (i, j, index[(dataset.subjects[j], dataset.poses[i])])
+        for i in range(len(dataset))
+        for j in range(len(dataset))
+        if dataset.subjects[i] != dataset.subjects[j]
+        and dataset.poses[i] != dataset.poses[j]
+        and (dataset.subjects[j], dataset.poses[i]) in index
+    ]
+    if not triples:
+        return np.zeros((0, 3), dtype=np.int64)
+    chosen = rng.choice(len(triples), size=min(count, len(triples)), replace=False)
+    return np.array([triples[k] for k in np.sort(chosen)], dtype=np.int64)
+
+
+def load_model(path: Path) -> tuple[Transfer, dict]:
+    """An exported model (the contract of :mod:`iep_train.export`) as a transfer function,
+    and its metadata."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)
+            model = torch.jit.load(str(path), map_location="cpu")
+        metadata = json.loads(model.metadata())
+    except (RuntimeError, ValueError, AttributeError) as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ValueError(f"{path}: not an exported iep model: {first}") from e
+
+    def transfer(pose: np.ndarray, shape: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            out = model(torch.from_numpy(pose[None]), torch.from_numpy(shape[None]))
+        return out[0].numpy()
+
+    return transfer, metadata
+
+
+def measure(
+    transfer: Transfer, dataset: SyntheticBodies, triples: np.ndarray
+) -> tuple[dict[str, float], list[np.ndarray]]:
+    """Mean metrics of one model over the triples, and its results."""
+    errors, pmds, distortions, results = [], [], [], []
+    for i, j, k in triples:
+        shape, truth = dataset.vertices(j), dataset.vertices(k)
+        out = np.ascontiguousarray(transfer(dataset.vertices(i), shape), dtype=np.float32)
+        results.append(out)
+        errors.append(iep_geom.disentanglement_error(out, truth))
+        pmds.append(iep_geom.pmd(out, truth) * 1e4)
+        distortions.append(iep_geom.geodesic_distortion(out, shape, dataset.faces))
+    return {
+        "disentanglement_error": float(np.mean(errors)),
+        "pmd_1e4": float(np.mean(pmds)),
+        "geodesic_distortion": float(np.mean(distortions)),
+        "pairs": len(triples),
+    }, results
+
+
+def evaluate(
+    models: dict[str, tuple[Transfer, dict]],
+    data: Path,
+    out: Path,
+    pair_count: int = 64,
+    seed: int = 0,
+    picture_pairs: int = 4,
+) -> dict:
+    """Measures every model (and the "shape unchanged" baseline) on every test split; writes
+    ``report.json`` and ``report.png`` into ``out``. Returns the report."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows = {UNCHANGED: (lambda pose, shape: shape, {"baseline": True})} | models
+    report: dict = {"data": str(data), "pairs_per_split": pair_count, "seed": seed, "models": {}}
+    for name, (_, metadata) in rows.items():
+        training = metadata.get("training", {})
+        report["models"][name] = {
+            "supervised": bool(training.get("supervised", False)),
+            "trained_vertex_count": training.get("vertex_count"),
+            "splits": {},
+        }
+    picture: list[tuple[np.ndarray, np.ndarray, str]] = []
+    rng = np.random.default_rng(seed)
+    for split in tqdm(SPLITS, desc="evaluate"):
+        dataset = SyntheticBodies(data, split, labels=True)
+        triples = pairs(dataset, pair_count, rng)
+        if len(triples) == 0:
+            continue
+        results = {}
+        for name, (transfer, _) in rows.items():
+            figures, results[name] = measure(transfer, dataset, triples)
+            report["models"][name]["splits"][split] = figures
+        if split == SPLITS[0]:
+            for p, (i, j, k) in enumerate(triples[:picture_pairs]):
+                picture += [
+                    (dataset.vertices(i), dataset.faces, "pose source"),
+                    (dataset.vertices(j), dataset.faces, "shape source"),
+                    *((results[n][p], dataset.faces, n) for n in rows if n != UNCHANGED),
+                    (dataset.vertices(k), dataset.faces, "ground truth"),
+                ]
+    path = out / "report.json"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(report, indent=2) + "\n")
+    tmp.replace(path)
+    if picture:
+        render_grid(picture, out / "report.png", columns=len(rows) + 2)
+    return report
+
+
+def table(report: dict) -> str:
+    """The report as a plain-text table."""
+    lines = [f"{'model':<24}{'split':<18}{'dis. error':>12}{'PMD ×1e-4':>12}{'geo. dist.':>12}"]
+    for name, model in report["models"].items():
+        label = name + (" (supervised)" if model["supervised"] else "")
+        for split, f in model["splits"].items():
+            lines.append(
+                f"{label:<24}{split:<18}{f['disentanglement_error']:>12.4f}"
+                f"{f['pmd_1e4']:>12.2f}{f['geodesic_distortion']:>12.4f}"
+            )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        prog="python -m iep_train.evaluate",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("model", type=Path, help="an exported model (.pt)")
+    parser.add_argument("--data", type=Path, required=True, help="a synthetic set")
+    parser.add_argument(
+        "--reference",
+        action="append",
+        default=[],
+        metavar="NAME=MODEL",
+        help="another exported model to compare (repeatable), e.g. supervised=sup.pt",
+    )
+    parser.add_argument("--name", default="ours", help="the model's row name")
+    parser.add_argument("--pairs", type=int, default=64, help="pairs per split")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, required=True, help="folder for report.json/.png")
+    args = parser.parse_args()
+    try:
+        models = {args.name: load_model(args.model)}
+        for item in args.reference:
+            name, sep, path = item.partition("=")
+            if not sep or not name or not path:
+                parser.error(f"--reference {item!r}: expected NAME=MODEL")
+            models[name] = load_model(Path(path))
+        report = evaluate(models, args.data, args.out, args.pairs, args.seed)
+    except (ValueError, OSError) as e:
+        raise SystemExit(f"error: {e}") from e
+    print(table(report))
+    print(f"{args.out / 'report.json'}, {args.out / 'report.png'}")
+
+
+if __name__ == "__main__":
+    main()
