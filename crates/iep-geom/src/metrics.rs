@@ -26,18 +26,7 @@ pub const DEFAULT_DISTORTION_SAMPLES: usize = 256;
 /// ```
 pub fn geodesic_distortion(a: &Mesh, b: &Mesh, samples: usize, seed: u64) -> Result<f64> {
     a.same_topology(b)?;
-    let n = a.vertex_count();
-    let chosen: Vec<u32> = if samples >= n {
-        (0..n as u32).collect()
-    } else {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut s: Vec<u32> = sample(&mut rng, n, samples)
-            .into_iter()
-            .map(|v| v as u32)
-            .collect();
-        s.sort_unstable();
-        s
-    };
+    let chosen = sample_vertices(a.vertex_count(), samples, seed);
     let (ga, gb) = (
         GeodesicGraph::new(a, Connectivity::Edges),
         GeodesicGraph::new(b, Connectivity::Edges),
@@ -68,6 +57,72 @@ pub fn geodesic_distortion(a: &Mesh, b: &Mesh, samples: usize, seed: u64) -> Res
         ));
     }
     Ok(abs_diff / total_a)
+}
+
+/// `samples` sorted vertex indices of `0..n` drawn by a generator seeded with `seed` (all of
+/// them when `samples >= n`): the fixed vertex sample of the geodesic-distortion metrics.
+fn sample_vertices(n: usize, samples: usize, seed: u64) -> Vec<u32> {
+    if samples >= n {
+        return (0..n as u32).collect();
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut s: Vec<u32> = sample(&mut rng, n, samples)
+        .into_iter()
+        .map(|v| v as u32)
+        .collect();
+    s.sort_unstable();
+    s
+}
+
+/// Geodesic distortion per vertex, for colour maps: for each vertex `v`, over the sources of
+/// the same fixed sample as [`geodesic_distortion`], `Σ_s |d_a(s, v) − d_b(s, v)| / Σ_s
+/// d_a(s, v)` (0 where no sampled source reaches `v`).
+///
+/// ```
+/// let a = iep_geom::primitives::icosphere(2);
+/// let b = a.with_positions(a.positions().iter().map(|p| *p * 1.25).collect()).unwrap();
+/// let d = iep_geom::geodesic_distortion_per_vertex(&a, &b, 16, 0).unwrap();
+/// assert_eq!(d.len(), a.vertex_count());
+/// assert!(d.iter().all(|x| (x - 0.25).abs() < 1e-5)); // a uniform 25 % stretch
+/// ```
+pub fn geodesic_distortion_per_vertex(
+    a: &Mesh,
+    b: &Mesh,
+    samples: usize,
+    seed: u64,
+) -> Result<Vec<f32>> {
+    a.same_topology(b)?;
+    let n = a.vertex_count();
+    let (ga, gb) = (
+        GeodesicGraph::new(a, Connectivity::Edges),
+        GeodesicGraph::new(b, Connectivity::Edges),
+    );
+    let (diff, total) = sample_vertices(n, samples, seed)
+        .par_iter()
+        .map(|&s| {
+            let (da, db) = (ga.single_source(s)?, gb.single_source(s)?);
+            let mut acc = (vec![0.0f64; n], vec![0.0f64; n]);
+            for (v, (x, y)) in da.iter().zip(&db).enumerate() {
+                if x.is_finite() && y.is_finite() {
+                    acc.0[v] += f64::from((x - y).abs());
+                    acc.1[v] += f64::from(*x);
+                }
+            }
+            Ok(acc)
+        })
+        .try_reduce(
+            || (vec![0.0; n], vec![0.0; n]),
+            |mut x, y| {
+                x.0.iter_mut().zip(&y.0).for_each(|(p, q)| *p += q);
+                x.1.iter_mut().zip(&y.1).for_each(|(p, q)| *p += q);
+                Ok(x)
+            },
+        )?;
+    Ok(diff
+        .iter()
+        .zip(&total)
+        .map(|(d, t)| if *t > 0.0 { (d / t) as f32 } else { 0.0 })
+        .collect())
 }
 
 /// Point-wise mesh distance (PMD, as in NPT): each mesh centred on its bounding-box centre,
@@ -163,5 +218,37 @@ mod tests {
             geodesic_distortion(&primitives::icosphere(1), &primitives::icosphere(2), 10, 0)
                 .is_err()
         );
+    }
+
+    #[test]
+    fn per_vertex_distortion_is_local_and_agrees_with_the_scalar_on_a_stretch() {
+        let a = primitives::grid(20, 20, 0.1);
+        // Stretch only the right half (x > 1) by 50 % in x: its vertices distort, the left
+        // edge's far less.
+        let b = a
+            .with_positions(
+                a.positions()
+                    .iter()
+                    .map(|&p| {
+                        let x = if p.x > 1.0 {
+                            1.0 + (p.x - 1.0) * 1.5
+                        } else {
+                            p.x
+                        };
+                        Vec3::new(x, p.y, p.z)
+                    })
+                    .collect(),
+            )
+            .unwrap();
+        let d = geodesic_distortion_per_vertex(&a, &b, 64, 3).unwrap();
+        let right: f32 = (0..21).map(|r| d[r * 21 + 20]).sum::<f32>() / 21.0;
+        let left: f32 = (0..21).map(|r| d[r * 21]).sum::<f32>() / 21.0;
+        assert!(
+            right > 2.0 * left && right > 0.05,
+            "left {left}, right {right}"
+        );
+        let same = geodesic_distortion_per_vertex(&a, &a, 64, 3).unwrap();
+        assert!(same.iter().all(|&x| x == 0.0));
+        assert!(geodesic_distortion_per_vertex(&a, &primitives::icosphere(1), 4, 0).is_err());
     }
 }
