@@ -52,8 +52,13 @@ def test_the_generator_is_conditioned_on_the_shape_and_the_code() -> None:
     e, g = Encoder(CPU), Generator(CPU)
     shape = torch.randn(1, 200, 3)
     z1, z2 = e(torch.randn(1, 300, 3)), e(torch.randn(1, 300, 3) * 2)
-    assert not torch.allclose(g(z1, shape), g(z2, shape))
-    assert not torch.allclose(g(z1, shape), g(z1, shape * 0.5))
+    out = g(z1, shape)
+    # Clearly, not by rounding: instance normalisation would erase a code that only entered
+    # concatenated to the xyz (a per-channel constant), which once left G blind to the pose.
+    by_code = (g(z2, shape) - out).abs().mean()
+    by_shape = (g(z1, shape * 0.5) - out).abs().mean()
+    assert by_code > 0.01 * out.abs().mean(), (by_code, out.abs().mean())
+    assert by_shape > 0.01 * out.abs().mean()
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@
   and ReLU, global max-pool: the global pose code (the reference code keeps a per-vertex code
   and hard-codes 6,890 vertices; the paper's global code lets vertex counts differ).
 - :class:`Generator` G: per vertex, [pose code, shape xyz] → SPAdaIN ResBlocks conditioned on
-  the shape source's xyz (NPT) → ``2 · tanh`` coordinates.
+  the shape source's xyz (NPT) and modulated by the pose code → ``2 · tanh`` coordinates.
 - :class:`Discriminator` D: PointNet, global pool, two fully connected layers → logit.
 - :class:`CooccurrenceDiscriminator` D_Lap: a shared PointNet encoder of patches; the judged
   patch's features, the mean features of reference patches and their absolute difference →
@@ -71,35 +71,45 @@ class Encoder(nn.Module):
 
 class SPAdaIN(nn.Module):
     """Spatially adaptive instance normalisation: features normalised per instance, then scaled
-    and shifted per vertex by affine maps of the shape source's xyz."""
+    and shifted per vertex by affine maps of the shape source's xyz (NPT), plus per channel by
+    affine maps of the pose code.
 
-    def __init__(self, channels: int) -> None:
+    The pose-code terms are ours: with a global code (the same for every vertex), a code that
+    only enters concatenated to the xyz is a per-channel constant after the first 1×1
+    convolution, which instance normalisation subtracts away, so G would ignore the pose. Here
+    the code modulates every normalisation, as AdaIN styles do."""
+
+    def __init__(self, channels: int, pose_dim: int) -> None:
         super().__init__()
         self.norm = nn.InstanceNorm1d(channels, affine=False)
         self.gamma = nn.Conv1d(3, channels, 1)
         self.beta = nn.Conv1d(3, channels, 1)
+        self.pose_gamma = nn.Linear(pose_dim, channels)
+        self.pose_beta = nn.Linear(pose_dim, channels)
 
-    def forward(self, x: Tensor, shape: Tensor) -> Tensor:
-        return self.norm(x) * self.gamma(shape) + self.beta(shape)
+    def forward(self, x: Tensor, shape: Tensor, z: Tensor) -> Tensor:
+        gamma = self.gamma(shape) + self.pose_gamma(z).unsqueeze(2)
+        beta = self.beta(shape) + self.pose_beta(z).unsqueeze(2)
+        return self.norm(x) * gamma + beta
 
 
 class SPAdaINResBlock(nn.Module):
     """Two SPAdaIN → ReLU → 1×1 convolution steps and a skip connection (a learned one where
     the width changes)."""
 
-    def __init__(self, channels_in: int, channels_out: int) -> None:
+    def __init__(self, channels_in: int, channels_out: int, pose_dim: int) -> None:
         super().__init__()
-        self.norm1 = SPAdaIN(channels_in)
+        self.norm1 = SPAdaIN(channels_in, pose_dim)
         self.conv1 = nn.Conv1d(channels_in, channels_in, 1)
-        self.norm2 = SPAdaIN(channels_in)
+        self.norm2 = SPAdaIN(channels_in, pose_dim)
         self.conv2 = nn.Conv1d(channels_in, channels_out, 1)
-        self.skip_norm = SPAdaIN(channels_in)
+        self.skip_norm = SPAdaIN(channels_in, pose_dim)
         self.skip_conv = nn.Conv1d(channels_in, channels_out, 1)
 
-    def forward(self, x: Tensor, shape: Tensor) -> Tensor:
-        y = self.conv1(torch.relu(self.norm1(x, shape)))
-        y = self.conv2(torch.relu(self.norm2(y, shape)))
-        return y + self.skip_conv(torch.relu(self.skip_norm(x, shape)))
+    def forward(self, x: Tensor, shape: Tensor, z: Tensor) -> Tensor:
+        y = self.conv1(torch.relu(self.norm1(x, shape, z)))
+        y = self.conv2(torch.relu(self.norm2(y, shape, z)))
+        return y + self.skip_conv(torch.relu(self.skip_norm(x, shape, z)))
 
 
 class Generator(nn.Module):
@@ -108,10 +118,12 @@ class Generator(nn.Module):
 
     def __init__(self, config: ModelConfig) -> None:
         super().__init__()
-        widths = config.generator_widths
-        self.inp = nn.Conv1d(config.pose_dim + 3, widths[0], 1)
-        self.blocks = nn.ModuleList([SPAdaINResBlock(a, b) for a, b in itertools.pairwise(widths)])
-        self.out_norm = SPAdaIN(widths[-1])
+        widths, p = config.generator_widths, config.pose_dim
+        self.inp = nn.Conv1d(p + 3, widths[0], 1)
+        self.blocks = nn.ModuleList(
+            [SPAdaINResBlock(a, b, p) for a, b in itertools.pairwise(widths)]
+        )
+        self.out_norm = SPAdaIN(widths[-1], p)
         self.out = nn.Conv1d(widths[-1], 3, 1)
 
     def forward(self, z: Tensor, shape: Tensor) -> Tensor:
@@ -119,8 +131,8 @@ class Generator(nn.Module):
         code = z.unsqueeze(2).expand(-1, -1, s.shape[2])
         x = self.inp(torch.cat([code, s], dim=1))
         for block in self.blocks:
-            x = block(x, s)
-        x = self.out(torch.relu(self.out_norm(x, s)))
+            x = block(x, s, z)
+        x = self.out(torch.relu(self.out_norm(x, s, z)))
         return (2.0 * torch.tanh(x)).transpose(1, 2)
 
 
