@@ -232,3 +232,19 @@ def test_export_of_a_run_matches_the_eager_ema(synth_set: Path, tmp_path: Path) 
     assert pose.shape[1] != shape.shape[1]
     torch.testing.assert_close(scripted, eager, atol=1e-5, rtol=0)
     assert not torch.equal(scripted, shape)
+
+
+def test_an_early_ema_follows_the_network_not_its_initialisation(synth_set, tmp_path) -> None:
+    config = replace(TINY, stages=(20, 0, 0), lr=1e-3)
+    trainer = Trainer(config, synth_set, tmp_path, Distributed())
+    initial = [p.detach().clone() for p in trainer.nets.generator.parameters()]
+    for _ in range(20):
+        trainer.step()
+        trainer.iteration += 1
+    raw = list(trainer.nets.generator.parameters())
+    ema = list(trainer.nets.ema_generator.module.parameters())
+
+    def distance(a: list, b: list) -> float:
+        return float(sum((x - y).pow(2).sum() for x, y in zip(a, b, strict=True)))
+
+    assert distance(ema, raw) < distance(ema, initial)

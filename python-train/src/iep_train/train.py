@@ -28,13 +28,14 @@ import signal
 import sys
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field, fields, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import torch
 import torch.distributed as dist
 from torch import Tensor, nn
-from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+from torch.optim.swa_utils import AveragedModel
 from tqdm import tqdm
 
 from iep_train import losses
@@ -160,15 +161,15 @@ class Networks:
     def create(cls, config: TrainConfig, model: ModelConfig, device: torch.device) -> Networks:
         e, g = Encoder(model).to(device), Generator(model).to(device)
         d, d_lap = Discriminator(model).to(device), CooccurrenceDiscriminator(model).to(device)
-        ema = get_ema_multi_avg_fn(config.ema_decay)
+        ema = partial(_ema_with_warmup, decay=config.ema_decay)
         kwargs = {"lr": config.lr, "betas": config.betas}
         return cls(
             e,
             g,
             d,
             d_lap,
-            AveragedModel(e, multi_avg_fn=ema, use_buffers=True),
-            AveragedModel(g, multi_avg_fn=ema, use_buffers=True),
+            AveragedModel(e, avg_fn=ema, use_buffers=True),
+            AveragedModel(g, avg_fn=ema, use_buffers=True),
             torch.optim.Adam([*e.parameters(), *g.parameters()], **kwargs),
             torch.optim.Adam([*d.parameters(), *d_lap.parameters()], **kwargs),
         )
@@ -184,6 +185,13 @@ class Networks:
             "g_optimiser": self.g_optimiser,
             "d_optimiser": self.d_optimiser,
         }
+
+
+def _ema_with_warmup(average: Tensor, current: Tensor, count: Tensor, decay: float) -> Tensor:
+    """One EMA step whose decay ramps up, ``min(decay, (1 + n) / (10 + n))``, so that an early
+    checkpoint's average is not mostly the random initialisation."""
+    d = min(decay, (1 + float(count)) / (10 + float(count)))
+    return d * average + (1 - d) * current
 
 
 class Distributed:
