@@ -12,8 +12,10 @@ root=$PWD
 say() { printf '\033[1msetup:\033[0m %s\n' "$*"; }
 
 # --- Debian packages -------------------------------------------------------------------------
-# Compilers for torch-sys's C++ shim; Mesa's software Vulkan driver and Xvfb for the viewer.
-packages=(build-essential pkg-config mesa-vulkan-drivers libvulkan1 xvfb)
+# Compilers for torch-sys's C++ shim; Mesa's software Vulkan driver, Xvfb (with xauth, which
+# xvfb-run needs) and the X11 libraries winit loads at run time, for the viewer.
+packages=(build-essential pkg-config mesa-vulkan-drivers libvulkan1 xvfb xauth
+    libx11-6 libx11-xcb1 libxcursor1 libxi6 libxrandr2 libxkbcommon0 libxkbcommon-x11-0)
 missing=()
 for p in "${packages[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

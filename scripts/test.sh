@@ -5,6 +5,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
+# Mesa's software Vulkan driver wants a private runtime folder (the window tests make their own).
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+chmod 700 "$XDG_RUNTIME_DIR"
 
 step() { printf '\n\033[1m== %s\033[0m\n' "$*"; }
 
@@ -17,6 +20,7 @@ cargo test --workspace
 step "cargo bench (each benchmark once)"
 cargo bench -p iep-geom --bench geodesic_cost -- --test
 cargo bench -p iep-infer --bench transfer -- --test
+cargo bench -p iep-viewer --bench frame -- --test
 step "ruff"
 .venv/bin/ruff check python-train tests crates/iep-infer/tests
 .venv/bin/ruff format --check python-train tests crates/iep-infer/tests

@@ -1,5 +1,5 @@
-"""End to end: the README's main job (the `inspect` example over the bundled body) runs, and
-what the Rust command line prints agrees with what the Python binding computes."""
+"""End to end: the `inspect` example over the bundled body runs, and what the Rust command
+line prints agrees with what the Python binding computes."""
 
 import re
 import subprocess
@@ -12,7 +12,7 @@ BODY = REPO / "assets" / "body_6890.obj"
 
 
 def inspect(mesh: str) -> subprocess.CompletedProcess:
-    """Runs the main job's command on `mesh`."""
+    """Runs the inspect example on `mesh`."""
     command = ["cargo", "run", "-q", "-p", "iep-geom", "--example", "inspect", "--", mesh]
     return subprocess.run(command, cwd=REPO, check=False, capture_output=True, text=True)
 

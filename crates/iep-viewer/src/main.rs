@@ -1,33 +1,213 @@
-//! `iep-viewer a.obj b.obj`: pose source, shape source and transferred mesh side by side.
-//!
-//! Not built yet (issue 7): for now it reads both meshes through iep-geom, reports what it
-//! finds in them, says that the window does not exist yet, and exits with status 2.
+//! `iep-viewer [a.obj b.obj]`: the pose source, the shape source and the transferred mesh side
+//! by side, with live latent-code sliders. `--screenshot out.png` renders one frame offscreen
+//! instead (no window; any wgpu adapter, software included).
 
-use std::path::PathBuf;
-use std::process::ExitCode;
+use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use iep_infer::Device;
+use iep_viewer::app::{Options, ViewerApp};
+use iep_viewer::camera::OrbitCamera;
+use iep_viewer::inference::Transfer;
+use iep_viewer::offscreen::Offscreen;
+use iep_viewer::scene::{ColourMap, Controls, Loaded, Role, Scene};
 
-const DEFAULT_MESH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/body_6890.obj");
+#[derive(Parser, Debug)]
+#[command(version, about)]
+struct Cli {
+    /// The pose source (OBJ or PLY); default: the bundled assets/a.obj.
+    pose: Option<PathBuf>,
+    /// The shape source (OBJ or PLY); default: the bundled assets/b.obj.
+    shape: Option<PathBuf>,
+    /// The TorchScript model; default: the bundled assets/model.pt when it exists.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Show the meshes without any model.
+    #[arg(long, conflicts_with = "model")]
+    no_model: bool,
+    /// Where inference runs: cpu, cuda, cuda:N or best.
+    #[arg(long, default_value = "best")]
+    device: Device,
+    /// Render one frame of the three views offscreen into this PNG and exit.
+    #[arg(long, value_name = "PNG")]
+    screenshot: Option<PathBuf>,
+    /// With --screenshot: each view's size in pixels.
+    #[arg(long, default_value = "400x600", value_parser = parse_size)]
+    view_size: (u32, u32),
+    /// With --screenshot: the pose blend (0: b's own pose, 1: a's).
+    #[arg(long, default_value_t = 1.0)]
+    blend: f32,
+    /// With --screenshot: a view's colour map, VIEW=MAP with VIEW one of pose, shape, result
+    /// and MAP one of plain, displacement, ranking, patches, geodesic (repeatable).
+    #[arg(long = "map", value_name = "VIEW=MAP", value_parser = parse_map)]
+    maps: Vec<(Role, ColourMap)>,
+    /// With --screenshot: draw the wireframe.
+    #[arg(long)]
+    wireframe: bool,
+    /// Open the window, save a PNG of the whole window once the result is shown, and close.
+    #[arg(long, value_name = "PNG", conflicts_with = "screenshot")]
+    window_screenshot: Option<PathBuf>,
+}
 
-fn main() -> Result<ExitCode> {
-    let args: Vec<PathBuf> = std::env::args_os().skip(1).map(PathBuf::from).collect();
-    let meshes = match args.as_slice() {
-        [] => vec![PathBuf::from(DEFAULT_MESH); 2],
-        [pose, shape] => vec![pose.clone(), shape.clone()],
-        _ => anyhow::bail!("usage: iep-viewer [POSE_SOURCE SHAPE_SOURCE] (OBJ or PLY)"),
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once('x')
+        .ok_or("expected WIDTHxHEIGHT, e.g. 400x600")?;
+    let parse = |v: &str| {
+        v.parse::<u32>()
+            .ok()
+            .filter(|n| (16..=8192).contains(n))
+            .ok_or(format!("{v:?}: expected a size from 16 to 8192 pixels"))
     };
-    for (role, path) in ["pose source", "shape source"].iter().zip(&meshes) {
-        let mesh = iep_geom::load_mesh(path).with_context(|| format!("reading the {role}"))?;
-        let report = mesh.validate();
-        println!(
-            "{role}: {} — {} vertices, {} faces, closed manifold: {}",
-            path.display(),
-            mesh.vertex_count(),
-            mesh.face_count(),
-            report.is_clean_closed_manifold()
+    Ok((parse(w)?, parse(h)?))
+}
+
+fn parse_map(s: &str) -> Result<(Role, ColourMap), String> {
+    let (view, map) = s
+        .split_once('=')
+        .ok_or("expected VIEW=MAP, e.g. result=displacement")?;
+    let role = match view {
+        "pose" | "a" => Role::Pose,
+        "shape" | "b" => Role::Shape,
+        "result" => Role::Result,
+        other => return Err(format!("{other:?}: views are pose, shape, result")),
+    };
+    let map = match map {
+        "plain" => ColourMap::Plain,
+        "displacement" => ColourMap::Displacement,
+        "ranking" => ColourMap::Ranking,
+        "patches" => ColourMap::Patches,
+        "geodesic" => ColourMap::GeodesicDistortion,
+        other => {
+            return Err(format!(
+                "{other:?}: maps are plain, displacement, ranking, patches, geodesic"
+            ));
+        }
+    };
+    Ok((role, map))
+}
+
+/// The bundled assets: `assets/` of the working folder, else of this repository.
+fn asset(name: &str) -> PathBuf {
+    let local = Path::new("assets").join(name);
+    if local.exists() {
+        return local;
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets")
+        .join(name)
+}
+
+fn main() -> Result<()> {
+    iep_infer::keep_freed_memory();
+    let cli = Cli::parse();
+    let pose = cli.pose.clone().unwrap_or_else(|| asset("a.obj"));
+    let shape = cli.shape.clone().unwrap_or_else(|| asset("b.obj"));
+    let model = match (&cli.model, cli.no_model) {
+        (Some(m), _) => Some(m.clone()),
+        (None, true) => None,
+        (None, false) => Some(asset("model.pt")).filter(|p| p.exists()),
+    };
+    if let Some(out) = &cli.screenshot {
+        return screenshot(&cli, &pose, &shape, model.as_deref(), out);
+    }
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        bail!(
+            "no display (neither DISPLAY nor WAYLAND_DISPLAY is set): run the window under \
+             `xvfb-run -a`, or render the three views offscreen with `--screenshot out.png`"
         );
     }
-    eprintln!("iep-viewer: the viewer window is not built yet (issue 7)");
-    Ok(ExitCode::from(2))
+    let options = Options {
+        pose,
+        shape,
+        model,
+        device: cli.device,
+        window_screenshot: cli.window_screenshot,
+    };
+    let native = eframe::NativeOptions {
+        viewport: eframe::egui::ViewportBuilder::default()
+            .with_title("iep viewer")
+            .with_inner_size([1400.0, 720.0])
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    let mut failure = None;
+    eframe::run_native(
+        "iep viewer",
+        native,
+        Box::new(|cc| match ViewerApp::new(cc, options) {
+            Ok(app) => Ok(Box::new(app)),
+            Err(e) => {
+                failure = Some(e.clone());
+                Err(e.into())
+            }
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("{}", failure.unwrap_or_else(|| e.to_string())))
+}
+
+/// `--screenshot`: the same scene, transfer and renderer as the window, one frame, no window.
+fn screenshot(
+    cli: &Cli,
+    pose: &Path,
+    shape: &Path,
+    model: Option<&Path>,
+    out: &Path,
+) -> Result<()> {
+    let mut scene = Scene {
+        pose: Loaded::read(pose).map_err(anyhow::Error::msg)?,
+        shape: Loaded::read(shape).map_err(anyhow::Error::msg)?,
+        result: None,
+    };
+    match model {
+        Some(path) => {
+            let transfer = Transfer::load(path, cli.device).map_err(anyhow::Error::msg)?;
+            let codes = transfer
+                .encode(&scene.pose.mesh, &scene.shape.mesh)
+                .map_err(anyhow::Error::msg)?;
+            let controls = Controls {
+                blend: cli.blend,
+                ..Controls::reset(0)
+            };
+            let code = controls.code(&codes.pose, &codes.shape, &transfer.metadata().pose_pca);
+            let result = transfer
+                .decode(&code, &scene.shape.mesh)
+                .map_err(anyhow::Error::msg)?;
+            scene.result = Some(result.into());
+        }
+        None => eprintln!("no model (assets/model.pt is missing): the result view stays empty"),
+    }
+    let mut maps = [ColourMap::Plain; 3];
+    for (role, map) in &cli.maps {
+        maps[Role::ALL.iter().position(|r| r == role).expect("a role")] = *map;
+    }
+    for (role, map) in Role::ALL.into_iter().zip(maps) {
+        if let Some(note) = scene.colouring(map, role).note {
+            eprintln!("{}: {note}", role.title());
+        }
+    }
+    let (w, h) = cli.view_size;
+    let mut offscreen = Offscreen::new(w, h).context("setting up offscreen rendering")?;
+    offscreen.set_scene(&scene, maps);
+    let (min, max) = scene.bounds();
+    let image = offscreen.render(&OrbitCamera::fit(min, max), cli.wireframe)?;
+    if image.width() != 3 * w {
+        bail!(
+            "rendered {}×{} instead of {}×{h}",
+            image.width(),
+            image.height(),
+            3 * w
+        );
+    }
+    iep_viewer::save_png(out, &image)?;
+    eprintln!(
+        "{}: {}×{} ({})",
+        out.display(),
+        image.width(),
+        image.height(),
+        offscreen.adapter.name
+    );
+    Ok(())
 }

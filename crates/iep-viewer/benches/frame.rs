@@ -1,0 +1,81 @@
+//! The viewer's costs on whatever adapter wgpu gives (on a machine without a GPU: Mesa's
+//! software rasteriser), with the bundled 6,890-vertex meshes and the bundled model:
+//!
+//! - `frame`: drawing the three views (1200×600 pixels in all), waited for on the GPU;
+//! - `slider to result`: a new pose code decoded by the model, uploaded and drawn (the
+//!   window adds one thread hop and egui's own frame).
+//!
+//! `cargo bench -p iep-viewer --bench frame`
+
+use std::hint::black_box;
+use std::path::Path;
+use std::sync::Arc;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use iep_infer::Device;
+use iep_viewer::camera::OrbitCamera;
+use iep_viewer::inference::Transfer;
+use iep_viewer::offscreen::Offscreen;
+use iep_viewer::scene::{ColourMap, Controls, Loaded, Role, Scene};
+
+const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets");
+
+fn bench(c: &mut Criterion) {
+    let read = |name: &str| Loaded::read(&Path::new(ASSETS).join(name)).unwrap();
+    let mut scene = Scene {
+        pose: read("a.obj"),
+        shape: read("b.obj"),
+        result: None,
+    };
+    let transfer = Transfer::load(&Path::new(ASSETS).join("model.pt"), Device::Cpu).unwrap();
+    let codes = transfer
+        .encode(&scene.pose.mesh, &scene.shape.mesh)
+        .unwrap();
+    let pca = transfer.metadata().pose_pca.clone();
+    let mut offscreen = Offscreen::new(400, 600).unwrap();
+    eprintln!("adapter: {}", offscreen.adapter.name);
+    scene.result = Some(Arc::new(
+        transfer.decode(&codes.pose, &scene.shape.mesh).unwrap(),
+    ));
+    offscreen.set_scene(&scene, [ColourMap::Plain; 3]);
+    let (min, max) = scene.bounds();
+    let camera = OrbitCamera::fit(min, max);
+    let wait = |o: &Offscreen| {
+        o.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+    };
+
+    let mut group = c.benchmark_group("viewer");
+    group.sample_size(20);
+    group.bench_function("frame (three 6890-vertex views)", |b| {
+        b.iter(|| {
+            let o = &offscreen;
+            o.views
+                .draw(&o.renderer, &o.device, &o.queue, &camera, false);
+            wait(o);
+        })
+    });
+    let mut blend = 0.0f32;
+    group.bench_function("slider to result", |b| {
+        b.iter(|| {
+            blend = if blend >= 1.0 { 0.0 } else { blend + 0.1 };
+            let controls = Controls {
+                blend,
+                ..Controls::reset(0)
+            };
+            let code = controls.code(&codes.pose, &codes.shape, &pca);
+            let result = transfer.decode(&code, &scene.shape.mesh).unwrap();
+            let o = &mut offscreen;
+            let colours = vec![iep_viewer::colormap::PLAIN; result.vertex_count()];
+            o.views
+                .set_mesh(&o.device, &o.queue, Role::Result, Some((&result, &colours)));
+            o.views
+                .draw(&o.renderer, &o.device, &o.queue, &camera, false);
+            wait(o);
+            black_box(result);
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,53 @@
+//! # iep-viewer
+//!
+//! Three linked views of pose transfer: the pose source (a), the shape source (b) and the
+//! result (b in a's pose), with live sliders over the latent pose code, per-vertex colour maps
+//! from iep-geom, and one renderer for the window, offscreen screenshots and the tests.
+//!
+//! - [`scene`]: the meshes, the latent-code controls and the colour maps (no GPU).
+//! - [`inference`]: the model on a background thread that answers the newest request.
+//! - [`camera`], [`render`], [`views`]: the orbit camera and our own wgpu passes, one colour
+//!   and depth texture per view.
+//! - [`offscreen`]: one frame without a window (`iep-viewer --screenshot`).
+//! - [`app`]: the eframe window.
+//!
+//! ```
+//! use iep_viewer::scene::{ColourMap, Loaded, Role, Scene};
+//! let sphere = std::sync::Arc::new(iep_geom::primitives::icosphere(2));
+//! let loaded = Loaded { mesh: sphere, path: "sphere".into() };
+//! let scene = Scene { pose: loaded.clone(), shape: loaded, result: None };
+//! let ranking = scene.colouring(ColourMap::Ranking, Role::Shape);
+//! assert_eq!(ranking.colours.len(), 162);
+//! ```
+
+pub mod app;
+pub mod camera;
+pub mod colormap;
+pub mod inference;
+pub mod offscreen;
+pub mod render;
+pub mod scene;
+pub mod views;
+
+use std::path::Path;
+
+/// Writes a PNG atomically (a temporary file in the same folder, then a rename), so that an
+/// existing file is never left half-written.
+pub fn save_png(path: &Path, image: &image::RgbaImage) -> std::io::Result<()> {
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut file = tempfile::NamedTempFile::new_in(folder)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
+    image
+        .write_to(
+            &mut std::io::BufWriter::new(file.as_file_mut()),
+            image::ImageFormat::Png,
+        )
+        .map_err(|e| std::io::Error::other(format!("{}: {e}", path.display())))?;
+    file.persist(path).map_err(|e| {
+        std::io::Error::new(e.error.kind(), format!("{}: {}", path.display(), e.error))
+    })?;
+    Ok(())
+}

@@ -1,0 +1,424 @@
+//! What the viewer shows, apart from any GPU: the pose source (a), the shape source (b), the
+//! result (b in a's pose), the latent-code controls and the per-vertex colour maps.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use iep_geom::{Connectivity, GeodesicGraph, Mesh};
+use iep_infer::{PoseCode, PosePca};
+
+use crate::colormap::{self, Legend};
+
+/// The three views, left to right.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Role {
+    /// a: whose pose is taken.
+    Pose,
+    /// b: whose body is kept.
+    Shape,
+    /// b in a's pose.
+    Result,
+}
+
+impl Role {
+    /// Left to right.
+    pub const ALL: [Role; 3] = [Role::Pose, Role::Shape, Role::Result];
+
+    /// The view's title.
+    pub fn title(self) -> &'static str {
+        match self {
+            Role::Pose => "pose source (a)",
+            Role::Shape => "shape source (b)",
+            Role::Result => "result (b in a's pose)",
+        }
+    }
+}
+
+/// A per-vertex colour map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ColourMap {
+    /// One colour, shading only.
+    Plain,
+    /// ‖result − shape source‖ per vertex.
+    Displacement,
+    /// The distortion ranking, top-N seeds marked (on the result: the two-mesh form against
+    /// the shape source, as training re-ranks).
+    Ranking,
+    /// The regional geodesic patches (k nearest vertices of each top-N seed).
+    Patches,
+    /// Per-vertex geodesic distortion of the result against the shape source.
+    GeodesicDistortion,
+}
+
+impl ColourMap {
+    /// Every map, in menu order.
+    pub const ALL: [ColourMap; 5] = [
+        ColourMap::Plain,
+        ColourMap::Displacement,
+        ColourMap::Ranking,
+        ColourMap::Patches,
+        ColourMap::GeodesicDistortion,
+    ];
+
+    /// The menu name.
+    pub fn name(self) -> &'static str {
+        match self {
+            ColourMap::Plain => "plain",
+            ColourMap::Displacement => "displacement from b",
+            ColourMap::Ranking => "distortion ranking",
+            ColourMap::Patches => "geodesic patches",
+            ColourMap::GeodesicDistortion => "geodesic distortion",
+        }
+    }
+}
+
+/// Seeds and patch size of the ranking and patch maps (the paper's N = 4, k = 300).
+pub const SEEDS: usize = iep_geom::DEFAULT_SEEDS;
+/// Vertices per geodesic patch.
+pub const PATCH_SIZE: usize = 300;
+/// Sampled sources of the per-vertex geodesic distortion.
+pub const DISTORTION_SAMPLES: usize = 48;
+
+/// A colour map's result for one view.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Colouring {
+    /// One sRGB colour per vertex.
+    pub colours: Vec<[f32; 3]>,
+    /// What the colours mean (none for plain).
+    pub legend: Option<Legend>,
+    /// Why the map could not be shown here, if it could not.
+    pub note: Option<String>,
+}
+
+impl Colouring {
+    fn plain(n: usize, note: Option<String>) -> Self {
+        Colouring {
+            colours: vec![colormap::PLAIN; n],
+            legend: None,
+            note,
+        }
+    }
+}
+
+/// The latent-code controls.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Controls {
+    /// 0: b's own pose code, 1: a's; [−0.5, 1.5] extrapolates.
+    pub blend: f32,
+    /// Steps along each principal direction of the pose codes, in standard deviations.
+    pub pca: Vec<f32>,
+}
+
+impl Controls {
+    /// The blend slider's range.
+    pub const BLEND_RANGE: std::ops::RangeInclusive<f32> = -0.5..=1.5;
+    /// Each PCA slider's range, in standard deviations.
+    pub const PCA_RANGE: std::ops::RangeInclusive<f32> = -3.0..=3.0;
+
+    /// Full transfer (blend 1), no PCA steps.
+    pub fn reset(directions: usize) -> Self {
+        Controls {
+            blend: 1.0,
+            pca: vec![0.0; directions],
+        }
+    }
+
+    /// The pose code these controls ask for: `lerp(z_b, z_a, blend)`, then moved along each
+    /// principal direction.
+    ///
+    /// ```
+    /// use iep_infer::{PoseCode, PosePca};
+    /// use iep_viewer::scene::Controls;
+    /// let pca = PosePca { mean: vec![0.0; 2], components: vec![vec![0.0, 1.0]], std: vec![2.0] };
+    /// let controls = Controls { blend: 0.5, pca: vec![1.0] };
+    /// let z = controls.code(&PoseCode(vec![2.0, 0.0]), &PoseCode(vec![0.0, 0.0]), &pca);
+    /// assert_eq!(z, PoseCode(vec![1.0, 2.0]));
+    /// ```
+    pub fn code(&self, pose: &PoseCode, shape: &PoseCode, pca: &PosePca) -> PoseCode {
+        let blended = shape.lerp(pose, self.blend);
+        self.pca
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| **s != 0.0)
+            .fold(blended, |z, (k, s)| z.along(pca, k, *s))
+    }
+}
+
+/// A mesh and the file it came from.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// The mesh.
+    pub mesh: Arc<Mesh>,
+    /// Its file (or a description).
+    pub path: PathBuf,
+}
+
+impl Loaded {
+    /// Reads a mesh (OBJ or PLY); the error names the file and what is wrong.
+    pub fn read(path: &Path) -> Result<Loaded, String> {
+        let mesh = iep_geom::load_mesh(path).map_err(|e| e.to_string())?;
+        if mesh.vertex_count() == 0 || mesh.face_count() == 0 {
+            return Err(format!("{}: no triangles to show", path.display()));
+        }
+        Ok(Loaded {
+            mesh: Arc::new(mesh),
+            path: path.to_path_buf(),
+        })
+    }
+}
+
+/// The meshes of the three views.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// The pose source a.
+    pub pose: Loaded,
+    /// The shape source b.
+    pub shape: Loaded,
+    /// b in a's pose, once a model gave it.
+    pub result: Option<Arc<Mesh>>,
+}
+
+impl Scene {
+    /// The mesh of a view, if it has one yet.
+    pub fn mesh(&self, role: Role) -> Option<&Arc<Mesh>> {
+        match role {
+            Role::Pose => Some(&self.pose.mesh),
+            Role::Shape => Some(&self.shape.mesh),
+            Role::Result => self.result.as_ref(),
+        }
+    }
+
+    /// The bounding box of every mesh shown, each placed where it is.
+    pub fn bounds(&self) -> (glam::Vec3, glam::Vec3) {
+        Role::ALL
+            .iter()
+            .filter_map(|r| self.mesh(*r))
+            .map(|m| m.bounding_box())
+            .fold(
+                (
+                    glam::Vec3::splat(f32::INFINITY),
+                    glam::Vec3::splat(f32::NEG_INFINITY),
+                ),
+                |(lo, hi), (a, b)| (lo.min(a), hi.max(b)),
+            )
+    }
+
+    /// Exchanges a and b (identity swap); the old result no longer applies.
+    pub fn swap(&mut self) {
+        std::mem::swap(&mut self.pose, &mut self.shape);
+        self.result = None;
+    }
+
+    /// Computes a colour map for a view.
+    pub fn colouring(&self, map: ColourMap, role: Role) -> Colouring {
+        let Some(mesh) = self.mesh(role) else {
+            return Colouring::plain(0, None);
+        };
+        let n = mesh.vertex_count();
+        let shape = &self.shape.mesh;
+        // The maps that compare the result with b.
+        let against_shape = || -> Result<&Arc<Mesh>, String> {
+            let result = self.result.as_ref().ok_or("no result yet")?;
+            if role == Role::Pose {
+                return Err(format!(
+                    "{} compares the result with b: see b or the result",
+                    map.name()
+                ));
+            }
+            Ok(result)
+        };
+        let outcome = match map {
+            ColourMap::Plain => return Colouring::plain(n, None),
+            ColourMap::Displacement => against_shape().map(|result| {
+                let d: Vec<f32> = result
+                    .positions()
+                    .iter()
+                    .zip(shape.positions())
+                    .map(|(r, s)| r.distance(*s))
+                    .collect();
+                let (colours, legend) = colormap::scale(&d, "displacement from b (mesh units)");
+                (colours, legend)
+            }),
+            ColourMap::GeodesicDistortion => against_shape().and_then(|result| {
+                let d =
+                    iep_geom::geodesic_distortion_per_vertex(result, shape, DISTORTION_SAMPLES, 0)
+                        .map_err(|e| e.to_string())?;
+                Ok(colormap::scale(&d, "geodesic distortion vs b (relative)"))
+            }),
+            ColourMap::Ranking | ColourMap::Patches => self.ranking(role, mesh).map(|scores| {
+                let seeds = iep_geom::top_n(&scores, SEEDS);
+                if map == ColourMap::Ranking {
+                    ranking_colours(mesh, &scores, &seeds)
+                } else {
+                    patch_colours(mesh, &seeds)
+                }
+            }),
+        };
+        match outcome {
+            Ok((colours, legend)) => Colouring {
+                colours,
+                legend: Some(legend),
+                note: None,
+            },
+            Err(note) => Colouring::plain(n, Some(note)),
+        }
+    }
+
+    /// The distortion ranking of a view: on the result, the two-mesh form against b.
+    fn ranking(&self, role: Role, mesh: &Mesh) -> Result<Vec<f64>, String> {
+        if role == Role::Result {
+            iep_geom::distortion_ranking_pair(mesh, &self.shape.mesh).map_err(|e| e.to_string())
+        } else {
+            Ok(iep_geom::distortion_ranking(mesh))
+        }
+    }
+}
+
+/// Rank percentiles on viridis, the seeds and their one-rings in red.
+fn ranking_colours(mesh: &Mesh, scores: &[f64], seeds: &[u32]) -> (Vec<[f32; 3]>, Legend) {
+    let mut order: Vec<usize> = (0..scores.len()).collect();
+    order.sort_by(|&a, &b| scores[a].total_cmp(&scores[b]));
+    let mut colours = vec![[0.0; 3]; scores.len()];
+    let last = (scores.len().max(2) - 1) as f32;
+    for (rank, &v) in order.iter().enumerate() {
+        colours[v] = colormap::viridis(rank as f32 / last);
+    }
+    for &s in seeds {
+        colours[s as usize] = colormap::MARK;
+        for &u in mesh.topology().neighbors(s as usize) {
+            colours[u as usize] = colormap::MARK;
+        }
+    }
+    let legend = Legend::Categories {
+        title: "distortion ranking (percentile)".into(),
+        entries: vec![
+            ("lowest".into(), colormap::viridis(0.0)),
+            ("highest".into(), colormap::viridis(1.0)),
+            (format!("top-{} seeds", seeds.len()), colormap::MARK),
+        ],
+    };
+    (colours, legend)
+}
+
+/// Each seed's patch of the k nearest vertices in its own colour.
+fn patch_colours(mesh: &Mesh, seeds: &[u32]) -> (Vec<[f32; 3]>, Legend) {
+    let graph = GeodesicGraph::new(mesh, Connectivity::Edges);
+    let mut colours = vec![colormap::BACKGROUND; mesh.vertex_count()];
+    let mut entries = Vec::new();
+    for (i, &s) in seeds.iter().enumerate() {
+        let patch = graph.nearest(s, PATCH_SIZE).unwrap_or_default();
+        for &v in &patch {
+            colours[v as usize] = colormap::category(i);
+        }
+        entries.push((
+            format!("patch {} (seed {s}, {} vertices)", i + 1, patch.len()),
+            colormap::category(i),
+        ));
+    }
+    let legend = Legend::Categories {
+        title: format!("regional geodesic patches (k = {PATCH_SIZE})"),
+        entries,
+    };
+    (colours, legend)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iep_geom::primitives;
+
+    fn scene() -> Scene {
+        let sphere = Arc::new(primitives::icosphere(3));
+        let stretched = Arc::new(
+            sphere
+                .with_positions(
+                    sphere
+                        .positions()
+                        .iter()
+                        .map(|p| *p * glam::Vec3::new(1.0, 1.0, 1.5))
+                        .collect(),
+                )
+                .unwrap(),
+        );
+        Scene {
+            pose: Loaded {
+                mesh: sphere.clone(),
+                path: "a".into(),
+            },
+            shape: Loaded {
+                mesh: sphere,
+                path: "b".into(),
+            },
+            result: Some(stretched),
+        }
+    }
+
+    #[test]
+    fn every_map_colours_every_vertex_of_every_view() {
+        let scene = scene();
+        for map in ColourMap::ALL {
+            for role in Role::ALL {
+                let c = scene.colouring(map, role);
+                assert_eq!(c.colours.len(), scene.mesh(role).unwrap().vertex_count());
+            }
+        }
+    }
+
+    #[test]
+    fn comparisons_with_b_say_why_on_the_pose_view_and_without_a_result() {
+        let mut scene = scene();
+        let c = scene.colouring(ColourMap::Displacement, Role::Pose);
+        assert!(c.note.unwrap().contains("compares the result with b"));
+        scene.result = None;
+        let c = scene.colouring(ColourMap::GeodesicDistortion, Role::Shape);
+        assert_eq!(c.note.as_deref(), Some("no result yet"));
+        assert!(
+            scene
+                .colouring(ColourMap::Patches, Role::Result)
+                .colours
+                .is_empty()
+        );
+    }
+
+    #[test]
+    fn displacement_peaks_at_the_stretched_poles() {
+        let scene = scene();
+        let c = scene.colouring(ColourMap::Displacement, Role::Result);
+        let mesh = scene.result.as_ref().unwrap();
+        let top = mesh
+            .positions()
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.z.total_cmp(&b.1.z))
+            .unwrap()
+            .0;
+        assert_eq!(c.colours[top], colormap::viridis(1.0));
+        let Some(Legend::Scale { min, max, .. }) = c.legend else {
+            panic!("no scale")
+        };
+        assert!(min.abs() < 1e-6 && (max - 0.5).abs() < 1e-3, "{min} {max}");
+    }
+
+    #[test]
+    fn ranking_marks_seeds_and_patches_have_k_vertices() {
+        let scene = scene();
+        let c = scene.colouring(ColourMap::Ranking, Role::Result);
+        assert!(c.colours.iter().filter(|c| **c == colormap::MARK).count() >= SEEDS);
+        let p = scene.colouring(ColourMap::Patches, Role::Shape);
+        let coloured = p
+            .colours
+            .iter()
+            .filter(|c| **c != colormap::BACKGROUND)
+            .count();
+        assert!((PATCH_SIZE..=SEEDS * PATCH_SIZE).contains(&coloured));
+    }
+
+    #[test]
+    fn swap_exchanges_a_and_b_and_drops_the_result() {
+        let mut scene = scene();
+        scene.pose.path = "first".into();
+        scene.swap();
+        assert_eq!(scene.shape.path, PathBuf::from("first"));
+        assert!(scene.result.is_none());
+    }
+}

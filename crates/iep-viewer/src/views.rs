@@ -1,0 +1,105 @@
+//! The three views on the GPU: one target and one mesh per view, drawn and read back the same
+//! way in the window, in `--screenshot` and in the tests.
+
+use iep_geom::Mesh;
+use image::RgbaImage;
+
+use crate::camera::OrbitCamera;
+use crate::render::{GpuMesh, RenderError, Renderer, ViewTarget, side_by_side};
+use crate::scene::Role;
+
+/// A view's slot.
+fn slot(role: Role) -> usize {
+    Role::ALL.iter().position(|r| *r == role).expect("a role")
+}
+
+/// Targets and meshes of the three views, all of one size.
+pub struct Views {
+    targets: [ViewTarget; 3],
+    meshes: [Option<(GpuMesh, usize)>; 3],
+    size: (u32, u32),
+}
+
+impl Views {
+    /// Empty views of `width` × `height` pixels each.
+    pub fn new(device: &wgpu::Device, width: u32, height: u32) -> Self {
+        Views {
+            targets: [0, 1, 2].map(|_| ViewTarget::new(device, width, height)),
+            meshes: [None, None, None],
+            size: (width.max(1), height.max(1)),
+        }
+    }
+
+    /// Each view's size in pixels.
+    pub fn size(&self) -> (u32, u32) {
+        self.size
+    }
+
+    /// New targets of another size (meshes are kept). Returns whether the size changed.
+    pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> bool {
+        let size = (width.max(1), height.max(1));
+        if size == self.size {
+            return false;
+        }
+        self.targets = [0, 1, 2].map(|_| ViewTarget::new(device, size.0, size.1));
+        self.size = size;
+        true
+    }
+
+    /// A view's target (the window shows its colour texture).
+    pub fn target(&self, role: Role) -> &ViewTarget {
+        &self.targets[slot(role)]
+    }
+
+    /// Shows `mesh` with `colours` in a view (`None` empties it). Buffers are reused when the
+    /// vertex count is unchanged.
+    pub fn set_mesh(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        role: Role,
+        mesh: Option<(&Mesh, &[[f32; 3]])>,
+    ) {
+        let entry = &mut self.meshes[slot(role)];
+        match (mesh, entry.as_ref()) {
+            (None, _) => *entry = None,
+            (Some((m, colours)), Some((gpu, n))) if *n == m.vertex_count() => {
+                gpu.update(queue, m, colours)
+            }
+            (Some((m, colours)), _) => {
+                *entry = Some((GpuMesh::new(device, m, colours), m.vertex_count()));
+            }
+        }
+    }
+
+    /// Draws the three views and submits the work.
+    pub fn draw(
+        &self,
+        renderer: &Renderer,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        camera: &OrbitCamera,
+        wireframe: bool,
+    ) {
+        let mut encoder = device.create_command_encoder(&Default::default());
+        for (target, mesh) in self.targets.iter().zip(&self.meshes) {
+            let mesh = mesh.as_ref().map(|(m, _)| m);
+            renderer.draw(device, &mut encoder, target, mesh, camera, wireframe);
+        }
+        queue.submit([encoder.finish()]);
+    }
+
+    /// The three views side by side, read back from the GPU.
+    pub fn read(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+    ) -> Result<RgbaImage, RenderError> {
+        let images = self
+            .targets
+            .iter()
+            .map(|t| t.read(device, queue))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(side_by_side(&images))
+    }
+}

@@ -1,0 +1,72 @@
+//! Shared by the viewer's tests: the fixture model and pixel checks.
+#![allow(dead_code)] // each test file uses its own part
+
+use std::path::{Path, PathBuf};
+
+use image::RgbaImage;
+
+pub const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+
+/// The bundled model (assets/model.pt, trained and exported by python-train; assets/README.md
+/// says how).
+pub fn model() -> PathBuf {
+    asset("model.pt")
+}
+
+pub fn asset(name: &str) -> PathBuf {
+    Path::new(ROOT).join("assets").join(name)
+}
+
+/// How much of a region is mesh rather than background, and how much the mesh's shading varies.
+#[derive(Debug)]
+pub struct Coverage {
+    /// Fraction of pixels that are not background.
+    pub foreground: f64,
+    /// Standard deviation of the foreground's luminance (0–255).
+    pub shading_std: f64,
+}
+
+fn near(a: [u8; 3], b: [u8; 3], tolerance: u8) -> bool {
+    a.iter().zip(b).all(|(x, y)| x.abs_diff(y) <= tolerance)
+}
+
+/// Coverage of the columns `x0..x1` of `image`, background `[r, g, b]` (±3 levels).
+pub fn coverage(image: &RgbaImage, x0: u32, x1: u32, background: [u8; 3]) -> Coverage {
+    let mut lum = Vec::new();
+    let mut total = 0usize;
+    for y in 0..image.height() {
+        for x in x0..x1 {
+            let p = image.get_pixel(x, y).0;
+            total += 1;
+            if !near([p[0], p[1], p[2]], background, 3) {
+                lum.push(
+                    0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2]),
+                );
+            }
+        }
+    }
+    let mean = lum.iter().sum::<f64>() / lum.len().max(1) as f64;
+    let var = lum.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / lum.len().max(1) as f64;
+    Coverage {
+        foreground: lum.len() as f64 / total.max(1) as f64,
+        shading_std: var.sqrt(),
+    }
+}
+
+/// Asserts that a region holds a lit mesh: enough foreground, and shading that varies.
+pub fn assert_lit_mesh(c: &Coverage, what: &str) {
+    assert!(c.foreground > 0.03, "{what}: almost no mesh ({c:?})");
+    assert!(c.foreground < 0.9, "{what}: no background left ({c:?})");
+    assert!(c.shading_std > 8.0, "{what}: flat, unlit colour ({c:?})");
+}
+
+/// The fraction of pixels that differ by more than 8 levels in some channel.
+pub fn changed_fraction(a: &RgbaImage, b: &RgbaImage) -> f64 {
+    assert_eq!(a.dimensions(), b.dimensions());
+    let changed = a
+        .pixels()
+        .zip(b.pixels())
+        .filter(|(p, q)| p.0.iter().zip(q.0).any(|(x, y)| x.abs_diff(y) > 8))
+        .count();
+    changed as f64 / (a.width() * a.height()) as f64
+}

@@ -1,0 +1,166 @@
+//! The offscreen renderer on the pixels: each view holds a lit mesh, moving the pose slider
+//! changes the result view (and only it), colour maps colour, and `--screenshot` writes the
+//! same kind of picture.
+
+mod common;
+
+use std::process::Command;
+use std::sync::Arc;
+
+use common::{assert_lit_mesh, asset, changed_fraction, coverage, model};
+use iep_infer::Device;
+use iep_viewer::camera::OrbitCamera;
+use iep_viewer::inference::Transfer;
+use iep_viewer::offscreen::Offscreen;
+use iep_viewer::render::BACKGROUND;
+use iep_viewer::scene::{ColourMap, Controls, Loaded, Role, Scene};
+use image::RgbaImage;
+
+const W: u32 = 200;
+const H: u32 = 300;
+
+fn scene() -> Scene {
+    Scene {
+        pose: Loaded::read(&asset("a.obj")).unwrap(),
+        shape: Loaded::read(&asset("b.obj")).unwrap(),
+        result: None,
+    }
+}
+
+fn view(image: &RgbaImage, i: u32) -> RgbaImage {
+    image::imageops::crop_imm(image, i * W, 0, W, H).to_image()
+}
+
+#[test]
+fn three_lit_views_and_the_pose_slider_moves_only_the_result() {
+    let mut scene = scene();
+    let transfer = Transfer::load(&model(), Device::Cpu).unwrap();
+    let codes = transfer
+        .encode(&scene.pose.mesh, &scene.shape.mesh)
+        .unwrap();
+    let pca = &transfer.metadata().pose_pca;
+    let mut offscreen = Offscreen::new(W, H).unwrap();
+    let (min, max) = scene.bounds();
+    let camera = OrbitCamera::fit(min, max);
+
+    let mut frames = Vec::new();
+    for blend in [1.0, -0.5] {
+        let controls = Controls {
+            blend,
+            ..Controls::reset(0)
+        };
+        let code = controls.code(&codes.pose, &codes.shape, pca);
+        scene.result = Some(Arc::new(transfer.decode(&code, &scene.shape.mesh).unwrap()));
+        offscreen.set_scene(&scene, [ColourMap::Plain; 3]);
+        let image = offscreen.render(&camera, false).unwrap();
+        assert_eq!(image.dimensions(), (3 * W, H));
+        for (i, role) in Role::ALL.iter().enumerate() {
+            assert_lit_mesh(
+                &coverage(&image, i as u32 * W, (i as u32 + 1) * W, BACKGROUND),
+                role.title(),
+            );
+        }
+        frames.push(image);
+    }
+    let (first, second) = (&frames[0], &frames[1]);
+    assert_eq!(changed_fraction(&view(first, 0), &view(second, 0)), 0.0);
+    assert_eq!(changed_fraction(&view(first, 1), &view(second, 1)), 0.0);
+    let moved = changed_fraction(&view(first, 2), &view(second, 2));
+    assert!(moved > 0.01, "the result view barely changed: {moved}");
+}
+
+#[test]
+fn colour_maps_change_the_colours_not_the_coverage() {
+    let scene = scene();
+    let mut offscreen = Offscreen::new(W, H).unwrap();
+    let (min, max) = scene.bounds();
+    let camera = OrbitCamera::fit(min, max);
+    offscreen.set_scene(&scene, [ColourMap::Plain; 3]);
+    let plain = offscreen.render(&camera, false).unwrap();
+    offscreen.set_scene(
+        &scene,
+        [ColourMap::Patches, ColourMap::Ranking, ColourMap::Plain],
+    );
+    let mapped = offscreen.render(&camera, false).unwrap();
+    for i in 0..2 {
+        let (a, b) = (view(&plain, i), view(&mapped, i));
+        assert!(changed_fraction(&a, &b) > 0.02, "view {i} kept its colours");
+        let (ca, cb) = (
+            coverage(&a, 0, W, BACKGROUND),
+            coverage(&b, 0, W, BACKGROUND),
+        );
+        assert!(
+            (ca.foreground - cb.foreground).abs() < 0.01,
+            "{ca:?} {cb:?}"
+        );
+    }
+    // The empty result view is background only.
+    assert!(coverage(&plain, 2 * W, 3 * W, BACKGROUND).foreground < 1e-3);
+    offscreen.set_scene(&scene, [ColourMap::Plain; 3]);
+    let wire = offscreen.render(&camera, true).unwrap();
+    assert!(changed_fraction(&view(&plain, 0), &view(&wire, 0)) > 0.02);
+}
+
+#[test]
+fn the_screenshot_command_writes_three_lit_views() {
+    let out = tempfile::tempdir().unwrap();
+    let png = out.path().join("views.png");
+    let run = Command::new(env!("CARGO_BIN_EXE_iep-viewer"))
+        .args([
+            "--screenshot",
+            png.to_str().unwrap(),
+            "--view-size",
+            "200x300",
+        ])
+        .arg("--model")
+        .arg(model())
+        .args([asset("a.obj"), asset("b.obj")])
+        .args(["--map", "result=displacement"])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let image = image::open(&png).unwrap().to_rgba8();
+    assert_eq!(image.dimensions(), (3 * W, H));
+    for i in 0..3 {
+        assert_lit_mesh(
+            &coverage(&image, i * W, (i + 1) * W, BACKGROUND),
+            &format!("view {i}"),
+        );
+    }
+}
+
+#[test]
+fn bad_input_is_a_clear_error_and_leaves_files_alone() {
+    let out = tempfile::tempdir().unwrap();
+    let png = out.path().join("keep.png");
+    std::fs::write(&png, b"precious").unwrap();
+    let broken = out.path().join("broken.obj");
+    std::fs::write(&broken, "v 0 0 0\nv 1 0 0\nf 1 2 7\n").unwrap();
+    let run = |args: &[&std::ffi::OsStr]| {
+        Command::new(env!("CARGO_BIN_EXE_iep-viewer"))
+            .arg("--screenshot")
+            .arg(&png)
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let bad_mesh = run(&[
+        broken.as_os_str(),
+        asset("b.obj").as_os_str(),
+        "--no-model".as_ref(),
+    ]);
+    assert!(!bad_mesh.status.success());
+    let err = String::from_utf8_lossy(&bad_mesh.stderr);
+    assert!(
+        err.contains("broken.obj") && err.contains("line 3"),
+        "{err}"
+    );
+    let not_a_model = run(&["--model".as_ref(), broken.as_os_str()]);
+    assert!(!not_a_model.status.success());
+    assert!(String::from_utf8_lossy(&not_a_model.stderr).contains("broken.obj"));
+    assert_eq!(std::fs::read(&png).unwrap(), b"precious");
+}

@@ -1,0 +1,70 @@
+"""End to end: the README's main job, `cargo run -p iep-viewer` with no arguments (the bundled
+sample meshes and the bundled model), opens its window under Xvfb, shows the result, captures
+the window and closes; without a display it says what to do; headless, `--screenshot`
+renders the same scene."""
+
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+REPO = Path(__file__).resolve().parents[1]
+VIEWER = ["cargo", "run", "-q", "-p", "iep-viewer", "--"]
+
+
+@pytest.fixture
+def env(tmp_path: Path) -> dict[str, str]:
+    runtime = tmp_path / "xdg"
+    runtime.mkdir(mode=0o700)
+    return {**os.environ, "XDG_RUNTIME_DIR": str(runtime)}
+
+
+def foreground(image: np.ndarray) -> np.ndarray:
+    """Pixels that differ from the views' background (30, 32, 38) by more than 3 levels."""
+    return (np.abs(image[..., :3].astype(int) - [30, 32, 38]) > 3).any(axis=-1)
+
+
+def test_the_main_job_opens_the_window_with_the_bundled_model(tmp_path: Path, env) -> None:
+    png = tmp_path / "window.png"
+    run = subprocess.run(
+        ["xvfb-run", "-a", "-s", "-screen 0 1600x900x24", *VIEWER, "--window-screenshot", str(png)],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    image = np.asarray(Image.open(png).convert("RGB"))
+    assert image.shape[0] > 400 and image.shape[1] > 800
+    # The result view (right third of the window) holds a mesh: the bundled model ran.
+    right = foreground(image[:, 2 * image.shape[1] // 3 :])
+    assert 0.03 < right.mean() < 0.9
+
+
+def test_the_main_job_without_a_display_says_what_to_do(env) -> None:
+    env = {k: v for k, v in env.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    run = subprocess.run(VIEWER, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+    assert run.returncode != 0
+    assert "no display" in run.stderr and "--screenshot" in run.stderr
+
+
+def test_the_headless_screenshot_shows_the_same_scene(tmp_path: Path, env) -> None:
+    png = tmp_path / "views.png"
+    run = subprocess.run(
+        [*VIEWER, "--screenshot", str(png), "--view-size", "200x300"],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    image = np.asarray(Image.open(png).convert("RGB"))
+    assert image.shape == (300, 600, 3)
+    for i in range(3):
+        covered = foreground(image[:, 200 * i : 200 * (i + 1)]).mean()
+        assert 0.03 < covered < 0.9, (i, covered)
