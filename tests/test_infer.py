@@ -15,6 +15,7 @@ import iep_geom
 import numpy as np
 import pytest
 import torch
+from iep_train.model import CPU
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -161,7 +162,10 @@ def test_iep_info_json_is_the_models_metadata(fixtures: Path) -> None:
         ("truncated.pt", "not a TorchScript model"),
         ("no_contract.pt", "no working `metadata` method"),
         ("format99.pt", "model format 99, but this iep-infer reads format 1"),
-        ("bad_output.pt", "expected shape [1, 256] float32, found [1, 257]"),
+        (
+            "bad_output.pt",
+            f"expected shape [1, {CPU.pose_dim}] float32, found [1, {CPU.pose_dim + 1}]",
+        ),
     ],
 )
 def test_iep_explains_a_model_that_breaks_the_contract(

@@ -27,7 +27,7 @@ def foreground(image: np.ndarray) -> np.ndarray:
     return (np.abs(image[..., :3].astype(int) - [30, 32, 38]) > 3).any(axis=-1)
 
 
-def test_the_main_job_opens_the_window_with_the_bundled_model(tmp_path: Path, env) -> None:
+def test_the_main_job_opens_the_window_with_the_model(tmp_path: Path, env: dict[str, str]) -> None:
     png = tmp_path / "window.png"
     run = subprocess.run(
         ["xvfb-run", "-a", "-s", "-screen 0 1600x900x24", *VIEWER, "--window-screenshot", str(png)],
@@ -45,14 +45,14 @@ def test_the_main_job_opens_the_window_with_the_bundled_model(tmp_path: Path, en
     assert 0.03 < right.mean() < 0.9
 
 
-def test_the_main_job_without_a_display_says_what_to_do(env) -> None:
+def test_the_main_job_without_a_display_says_what_to_do(env: dict[str, str]) -> None:
     env = {k: v for k, v in env.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     run = subprocess.run(VIEWER, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
     assert run.returncode != 0
     assert "no display" in run.stderr and "--screenshot" in run.stderr
 
 
-def test_the_headless_screenshot_shows_the_same_scene(tmp_path: Path, env) -> None:
+def test_the_headless_screenshot_shows_the_same_scene(tmp_path: Path, env: dict[str, str]) -> None:
     png = tmp_path / "views.png"
     run = subprocess.run(
         [*VIEWER, "--screenshot", str(png), "--view-size", "200x300"],

@@ -193,5 +193,8 @@ fn another_format_is_refused() {
 fn a_wrong_output_shape_is_refused() {
     let err = Model::load(fixtures().join("bad_output.pt"), Device::Cpu).unwrap_err();
     assert!(matches!(err, InferError::Shape { .. }), "{err}");
-    assert!(err.to_string().contains("[1, 257]"), "{err}");
+    // The fixture's encode_pose returns one value more than its metadata's pose_dim.
+    let pose_dim = model().metadata().pose_dim;
+    let found = format!("[1, {}]", pose_dim + 1);
+    assert!(err.to_string().contains(&found), "{err}");
 }
