@@ -1,0 +1,91 @@
+"""Evaluation: pairs follow the protocol, the metrics are wired (an oracle scores zero, the
+"shape unchanged" baseline scores what iep_geom says), reports are written, and bad models are
+named."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import iep_geom
+import numpy as np
+import pytest
+
+from iep_train.data.loaders import SyntheticBodies
+from iep_train.data.synth import SynthConfig, generate
+from iep_train.evaluate import SPLITS, UNCHANGED, evaluate, pairs, table
+
+
+@pytest.fixture(scope="module")
+def test_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The default set's subjects and poses on the small topology: two held-out subjects, so
+    that every test split has pairs."""
+    root = tmp_path_factory.mktemp("eval")
+    generate(root, SynthConfig(topology="2500", preview_count=4))
+    return root
+
+
+def test_pairs_follow_the_protocol(test_set: Path) -> None:
+    for split in SPLITS:
+        ds = SyntheticBodies(test_set, split, labels=True)
+        triples = pairs(ds, 50, np.random.default_rng(0))
+        assert len(triples) > 0 and len(set(map(tuple, triples))) == len(triples)
+        for i, j, k in triples:
+            assert ds.subjects[i] != ds.subjects[j] and ds.poses[i] != ds.poses[j]
+            assert ds.subjects[k] == ds.subjects[j] and ds.poses[k] == ds.poses[i]
+
+
+def test_an_oracle_scores_zero_and_the_baseline_what_iep_geom_says(
+    test_set: Path, tmp_path: Path
+) -> None:
+    truth: dict[tuple[bytes, bytes], np.ndarray] = {}
+    for split in SPLITS:
+        ds = SyntheticBodies(test_set, split, labels=True)
+        index = {(s, p): i for i, (s, p) in enumerate(zip(ds.subjects, ds.poses, strict=True))}
+        for i in range(len(ds)):
+            for j in range(len(ds)):
+                k = index.get((ds.subjects[j], ds.poses[i]))
+                if k is not None:
+                    truth[(ds.vertices(i).tobytes(), ds.vertices(j).tobytes())] = ds.vertices(k)
+
+    def oracle(pose: np.ndarray, shape: np.ndarray) -> np.ndarray:
+        return truth[(pose.tobytes(), shape.tobytes())]
+
+    report = evaluate({"oracle": (oracle, {})}, test_set, tmp_path, pair_count=8, seed=3)
+    assert json.loads((tmp_path / "report.json").read_text()) == report
+    assert (tmp_path / "report.png").stat().st_size > 1000
+    for split in SPLITS:
+        ours = report["models"]["oracle"]["splits"][split]
+        assert ours["disentanglement_error"] == 0.0 and ours["pmd_1e4"] == 0.0
+        base = report["models"][UNCHANGED]["splits"][split]
+        assert base["geodesic_distortion"] == 0.0 and base["disentanglement_error"] > 0.01
+    # The baseline's figure, recomputed from the same pairs.
+    ds = SyntheticBodies(test_set, SPLITS[0], labels=True)
+    triples = pairs(ds, 8, np.random.default_rng(3))
+    expected = np.mean(
+        [iep_geom.disentanglement_error(ds.vertices(j), ds.vertices(k)) for _, j, k in triples]
+    )
+    got = report["models"][UNCHANGED]["splits"][SPLITS[0]]["disentanglement_error"]
+    assert got == pytest.approx(expected, rel=1e-9)
+    assert "oracle" in table(report)
+
+
+def test_a_file_that_is_no_model_is_named(test_set: Path, tmp_path: Path) -> None:
+    bad = tmp_path / "bad.pt"
+    bad.write_text("not a model")
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "iep_train.evaluate",
+            str(bad),
+            "--data",
+            str(test_set),
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode != 0
+    assert "bad.pt: not an exported iep model" in run.stderr
