@@ -1,10 +1,2 @@
-//! tch's advice for CUDA: link libtorch itself with `--no-as-needed`, so that its CUDA part is
-//! loaded (and `Cuda::is_available()` can be true) when the linked libtorch has one. tch's own
-//! build script does this only for tch's targets; these link arguments reach this package's
-//! binaries, tests and benches.
-fn main() {
-    if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
-        println!("cargo:rustc-link-arg=-Wl,--no-as-needed");
-        println!("cargo:rustc-link-arg=-ltorch");
-    }
-}
+//! Links libtorch so that CUDA is found (see `link_libtorch.rs`).
+include!("link_libtorch.rs");
