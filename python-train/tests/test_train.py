@@ -5,10 +5,12 @@ and the export of a run reloads equal to the eager EMA networks."""
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 import warnings
 from dataclasses import replace
@@ -135,14 +137,20 @@ def test_ctrl_c_writes_a_checkpoint(synth_set: Path, tmp_path: Path) -> None:
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.monotonic() + 120
-    while not list(run.glob("tensorboard/events.*")) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    time.sleep(2.0)
+    # Read the progress bar as it comes, and interrupt once an iteration is done (however
+    # long the machine takes to get there).
+    err: list[str] = []
+    reader = threading.Thread(target=lambda: err.extend(iter(lambda: process.stderr.read(1), "")))
+    reader.start()
+    deadline = time.monotonic() + 300
+    while not re.search(r"\| [1-9]\d*/100000", "".join(err)) and time.monotonic() < deadline:
+        time.sleep(0.1)
     process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=120)
-    assert process.returncode == 130, err
-    assert "interrupted" in err
+    process.wait(timeout=120)
+    reader.join(timeout=10)
+    text = "".join(err)
+    assert process.returncode == 130, text[-2000:]
+    assert "interrupted" in text
     state = checkpoint(run)
     assert 0 < state["iteration"] < 100_000
 
@@ -245,6 +253,6 @@ def test_an_early_ema_follows_the_network_not_its_initialisation(synth_set, tmp_
     ema = list(trainer.nets.ema_generator.module.parameters())
 
     def distance(a: list, b: list) -> float:
-        return float(sum((x - y).pow(2).sum() for x, y in zip(a, b, strict=True)))
+        return float(sum((x - y).detach().pow(2).sum() for x, y in zip(a, b, strict=True)))
 
     assert distance(ema, raw) < distance(ema, initial)

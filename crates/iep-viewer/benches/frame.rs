@@ -39,7 +39,7 @@ fn bench(c: &mut Criterion) {
     ));
     offscreen.set_scene(&scene, [ColourMap::Plain; 3]);
     let (min, max) = scene.bounds();
-    let camera = OrbitCamera::fit(min, max);
+    let camera = OrbitCamera::fit(min, max, 400.0 / 600.0);
     let wait = |o: &Offscreen| {
         o.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
     };

@@ -18,6 +18,9 @@ use crate::render::Renderer;
 use crate::scene::{ColourMap, Colouring, Controls, Loaded, Role, Scene};
 use crate::views::Views;
 
+/// The views' aspect ratio before the first layout (about that of a 1400 × 720 window).
+const VIEW_ASPECT: f32 = 0.47;
+
 /// How the viewer starts.
 #[derive(Debug, Clone)]
 pub struct Options {
@@ -132,7 +135,7 @@ impl ViewerApp {
         };
         let mut app = ViewerApp {
             scene,
-            camera: OrbitCamera::fit(min, max),
+            camera: OrbitCamera::fit(min, max, VIEW_ASPECT),
             maps: [ColourMap::Plain; 3],
             colourings: [None, None, None],
             wireframe: false,
@@ -223,7 +226,8 @@ impl ViewerApp {
 
     fn fit(&mut self) {
         let (min, max) = self.scene.bounds();
-        self.camera = OrbitCamera::fit(min, max);
+        let (w, h) = self.gpu.views.size();
+        self.camera = OrbitCamera::fit(min, max, w as f32 / h as f32);
         self.redraw = true;
     }
 

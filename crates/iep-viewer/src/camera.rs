@@ -7,7 +7,7 @@ use glam::{Mat4, Vec3};
 /// ```
 /// use iep_viewer::camera::OrbitCamera;
 /// use glam::Vec3;
-/// let camera = OrbitCamera::fit(Vec3::splat(-1.0), Vec3::splat(1.0));
+/// let camera = OrbitCamera::fit(Vec3::splat(-1.0), Vec3::splat(1.0), 1.0);
 /// assert_eq!(camera.target, Vec3::ZERO);
 /// // Seen from the front: the eye is on −Y.
 /// assert!(camera.eye().y < 0.0 && camera.eye().x.abs() < 1e-6);
@@ -29,13 +29,17 @@ pub struct OrbitCamera {
 const MAX_PITCH: f32 = 89.0 * std::f32::consts::PI / 180.0;
 
 impl OrbitCamera {
-    /// A front view that fits the box `min..max` with a margin.
-    pub fn fit(min: Vec3, max: Vec3) -> Self {
+    /// A front view (along +Y, Z up) that frames the box `min..max` in a view of this aspect
+    /// ratio (width / height): its height within the vertical angle, its width within the
+    /// horizontal one, with a margin.
+    pub fn fit(min: Vec3, max: Vec3, aspect: f32) -> Self {
         let fov_y = 35f32.to_radians();
-        let radius = ((max - min).length() / 2.0).max(1e-6);
+        let half = ((max - min) / 2.0).max(Vec3::splat(1e-6));
+        let tan_v = (fov_y / 2.0).tan();
+        let tan_h = tan_v * aspect.max(1e-3);
         OrbitCamera {
             target: (min + max) / 2.0,
-            distance: radius / (fov_y / 2.0).sin() * 1.05,
+            distance: (half.z / tan_v).max(half.x / tan_h) * 1.12 + half.y,
             yaw: 0.0,
             pitch: 5f32.to_radians(),
             fov_y,
@@ -86,24 +90,26 @@ mod tests {
     #[test]
     fn the_fitted_box_is_inside_the_frustum() {
         let (min, max) = (Vec3::new(-0.3, -0.2, 0.0), Vec3::new(0.3, 0.2, 1.8));
-        let camera = OrbitCamera::fit(min, max);
-        let m = camera.view_projection(1.0);
-        for i in 0..8 {
-            let corner = Vec3::new(
-                if i & 1 == 0 { min.x } else { max.x },
-                if i & 2 == 0 { min.y } else { max.y },
-                if i & 4 == 0 { min.z } else { max.z },
-            );
-            let clip = m * corner.extend(1.0);
-            let ndc = clip.truncate() / clip.w;
-            assert!(ndc.x.abs() < 1.0 && ndc.y.abs() < 1.0, "{corner} → {ndc}");
-            assert!((0.0..1.0).contains(&ndc.z));
+        for aspect in [0.4, 1.0, 2.5] {
+            let camera = OrbitCamera::fit(min, max, aspect);
+            let m = camera.view_projection(aspect);
+            for i in 0..8 {
+                let corner = Vec3::new(
+                    if i & 1 == 0 { min.x } else { max.x },
+                    if i & 2 == 0 { min.y } else { max.y },
+                    if i & 4 == 0 { min.z } else { max.z },
+                );
+                let clip = m * corner.extend(1.0);
+                let ndc = clip.truncate() / clip.w;
+                assert!(ndc.x.abs() < 1.0 && ndc.y.abs() < 1.0, "{corner} → {ndc}");
+                assert!((0.0..1.0).contains(&ndc.z));
+            }
         }
     }
 
     #[test]
     fn orbit_keeps_the_distance_and_pan_moves_the_target() {
-        let mut camera = OrbitCamera::fit(Vec3::ZERO, Vec3::ONE);
+        let mut camera = OrbitCamera::fit(Vec3::ZERO, Vec3::ONE, 1.0);
         let d = camera.eye().distance(camera.target);
         camera.orbit(120.0, -40.0);
         assert!((camera.eye().distance(camera.target) - d).abs() < 1e-4);

@@ -31,23 +31,12 @@ pub mod views;
 
 use std::path::Path;
 
-/// Writes a PNG atomically (a temporary file in the same folder, then a rename), so that an
-/// existing file is never left half-written.
-pub fn save_png(path: &Path, image: &image::RgbaImage) -> std::io::Result<()> {
-    let folder = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let mut file = tempfile::NamedTempFile::new_in(folder)
-        .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
-    image
-        .write_to(
-            &mut std::io::BufWriter::new(file.as_file_mut()),
-            image::ImageFormat::Png,
-        )
-        .map_err(|e| std::io::Error::other(format!("{}: {e}", path.display())))?;
-    file.persist(path).map_err(|e| {
-        std::io::Error::new(e.error.kind(), format!("{}: {}", path.display(), e.error))
-    })?;
-    Ok(())
+/// Writes a PNG atomically (see [`iep_geom::io::write_atomically`]): an existing file is never
+/// left half-written.
+pub fn save_png(path: &Path, image: &image::RgbaImage) -> iep_geom::Result<()> {
+    iep_geom::io::write_atomically(path, |out| {
+        image
+            .write_to(out, image::ImageFormat::Png)
+            .map_err(std::io::Error::other)
+    })
 }

@@ -192,7 +192,8 @@ fn screenshot(
     let mut offscreen = Offscreen::new(w, h).context("setting up offscreen rendering")?;
     offscreen.set_scene(&scene, maps);
     let (min, max) = scene.bounds();
-    let image = offscreen.render(&OrbitCamera::fit(min, max), cli.wireframe)?;
+    let camera = OrbitCamera::fit(min, max, w as f32 / h as f32);
+    let image = offscreen.render(&camera, cli.wireframe)?;
     if image.width() != 3 * w {
         bail!(
             "rendered {}×{} instead of {}×{h}",

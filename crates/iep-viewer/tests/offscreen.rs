@@ -41,7 +41,7 @@ fn three_lit_views_and_the_pose_slider_moves_only_the_result() {
     let pca = &transfer.metadata().pose_pca;
     let mut offscreen = Offscreen::new(W, H).unwrap();
     let (min, max) = scene.bounds();
-    let camera = OrbitCamera::fit(min, max);
+    let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
 
     let mut frames = Vec::new();
     for blend in [1.0, -0.5] {
@@ -74,7 +74,7 @@ fn colour_maps_change_the_colours_not_the_coverage() {
     let scene = scene();
     let mut offscreen = Offscreen::new(W, H).unwrap();
     let (min, max) = scene.bounds();
-    let camera = OrbitCamera::fit(min, max);
+    let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
     offscreen.set_scene(&scene, [ColourMap::Plain; 3]);
     let plain = offscreen.render(&camera, false).unwrap();
     offscreen.set_scene(

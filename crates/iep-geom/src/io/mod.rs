@@ -84,8 +84,19 @@ fn open(path: &Path) -> Result<File> {
     File::open(path).map_err(io_error(path))
 }
 
-/// Writes through `body` into a temporary file beside `path`, then renames it over `path`.
-fn write_atomically(
+/// Writes through `body` into a temporary file beside `path`, then renames it over `path`, so
+/// that an existing file is never left half-written: a failed write keeps it as it was. The
+/// result gets the permissions of the file it replaces, or 0644 for a new one. Errors name
+/// `path`.
+///
+/// ```
+/// use std::io::Write;
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("note.txt");
+/// iep_geom::io::write_atomically(&path, |out| out.write_all(b"hello")).unwrap();
+/// assert_eq!(std::fs::read(&path).unwrap(), b"hello");
+/// ```
+pub fn write_atomically(
     path: &Path,
     body: impl FnOnce(&mut BufWriter<&mut File>) -> std::io::Result<()>,
 ) -> Result<()> {
