@@ -93,6 +93,17 @@ pub struct ViewerApp {
     dialog: Option<Receiver<(Purpose, Option<PathBuf>)>>,
     window_screenshot: Option<PathBuf>,
     screenshot_requested: bool,
+    measure: Measure,
+}
+
+/// Frames measured by `--window-screenshot` before it captures.
+const MEASURED_FRAMES: u32 = 30;
+
+/// `--window-screenshot`'s frame count and summed frame times.
+#[derive(Default)]
+struct Measure {
+    frames: u32,
+    seconds: f32,
 }
 
 impl ViewerApp {
@@ -164,6 +175,7 @@ impl ViewerApp {
             dialog: None,
             window_screenshot: options.window_screenshot,
             screenshot_requested: false,
+            measure: Measure::default(),
         };
         app.new_pair();
         Ok(app)
@@ -564,19 +576,24 @@ impl ViewerApp {
             ui.small(message.as_str());
         }
         ui.separator();
+        ui.small(self.timings(ui.ctx()));
+    }
+
+    /// The last frame's time, our views' draw, the model's decode and the slider-to-result
+    /// latency.
+    fn timings(&self, ctx: &egui::Context) -> String {
         let ms = |d: Option<Duration>| {
             d.map_or("–".to_string(), |d| {
                 format!("{:.1} ms", d.as_secs_f64() * 1e3)
             })
         };
-        let frame = ui.ctx().input(|i| i.unstable_dt);
-        ui.small(format!(
+        format!(
             "frame {:.1} ms · views {} · model {} · slider to result {}",
-            frame * 1e3,
+            ctx.input(|i| i.unstable_dt) * 1e3,
             ms(self.draw_time),
             ms(self.model_time),
             ms(self.latency)
-        ));
+        )
     }
 
     fn views_ui(&mut self, ui: &mut egui::Ui) -> [egui::Rect; 3] {
@@ -643,21 +660,39 @@ impl ViewerApp {
         }
     }
 
-    /// `--window-screenshot`: once the views show what they will show, capture the window.
+    /// `--window-screenshot`: once the views show what they will show, measure
+    /// [`MEASURED_FRAMES`] frames and one more (warm) slider-to-result round trip with the same
+    /// controls, print them, and capture the window.
     fn automatic_screenshot(&mut self, ctx: &egui::Context) {
         let Some(path) = self.window_screenshot.clone() else {
             return;
         };
+        ctx.request_repaint();
         let settled = match self.model {
             ModelState::Ready { .. } => self.scene.result.is_some(),
             ModelState::Missing(_) => true,
             ModelState::Loading(_) => false,
         };
         if !settled || self.screenshot_requested || self.colourings.iter().any(Option::is_none) {
-            ctx.request_repaint();
+            return;
+        }
+        if self.measure.frames == 0 {
+            self.request_result(); // a warm round trip, timed like a slider change
+        } else {
+            self.measure.seconds += ctx.input(|i| i.unstable_dt);
+        }
+        self.measure.frames += 1;
+        let answered = self.shown_id == self.next_id;
+        if self.measure.frames <= MEASURED_FRAMES || !answered {
             return;
         }
         self.screenshot_requested = true;
+        let frames = self.measure.frames - 1;
+        eprintln!(
+            "window: mean frame {:.1} ms over {frames} frames; {}",
+            self.measure.seconds / frames as f32 * 1e3,
+            self.timings(ctx)
+        );
         let ctx2 = ctx.clone();
         ctx.request_screenshot(move |image| {
             let [w, h] = image.size;
