@@ -22,6 +22,15 @@ def env(tmp_path: Path) -> dict[str, str]:
     return {**os.environ, "XDG_RUNTIME_DIR": str(runtime)}
 
 
+def run_viewer(
+    args: list[str], env: dict[str, str], under: tuple[str, ...] = ()
+) -> subprocess.CompletedProcess:
+    """Runs the main job's command with `args`, optionally under another command (xvfb-run)."""
+    return subprocess.run(
+        [*under, *VIEWER, *args], cwd=REPO, env=env, capture_output=True, text=True, timeout=600
+    )
+
+
 def foreground(image: np.ndarray) -> np.ndarray:
     """Pixels that differ from the views' background (30, 32, 38) by more than 3 levels."""
     return (np.abs(image[..., :3].astype(int) - [30, 32, 38]) > 3).any(axis=-1)
@@ -29,14 +38,8 @@ def foreground(image: np.ndarray) -> np.ndarray:
 
 def test_the_main_job_opens_the_window_with_the_model(tmp_path: Path, env: dict[str, str]) -> None:
     png = tmp_path / "window.png"
-    run = subprocess.run(
-        ["xvfb-run", "-a", "-s", "-screen 0 1600x900x24", *VIEWER, "--window-screenshot", str(png)],
-        cwd=REPO,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    xvfb = ("xvfb-run", "-a", "-s", "-screen 0 1600x900x24")
+    run = run_viewer(["--window-screenshot", str(png)], env, under=xvfb)
     assert run.returncode == 0, run.stderr[-3000:]
     image = np.asarray(Image.open(png).convert("RGB"))
     assert image.shape[0] > 400 and image.shape[1] > 800
@@ -47,21 +50,14 @@ def test_the_main_job_opens_the_window_with_the_model(tmp_path: Path, env: dict[
 
 def test_the_main_job_without_a_display_says_what_to_do(env: dict[str, str]) -> None:
     env = {k: v for k, v in env.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    run = subprocess.run(VIEWER, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+    run = run_viewer([], env)
     assert run.returncode != 0
     assert "no display" in run.stderr and "--screenshot" in run.stderr
 
 
 def test_the_headless_screenshot_shows_the_same_scene(tmp_path: Path, env: dict[str, str]) -> None:
     png = tmp_path / "views.png"
-    run = subprocess.run(
-        [*VIEWER, "--screenshot", str(png), "--view-size", "200x300"],
-        cwd=REPO,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    run = run_viewer(["--screenshot", str(png), "--view-size", "200x300"], env)
     assert run.returncode == 0, run.stderr[-3000:]
     image = np.asarray(Image.open(png).convert("RGB"))
     assert image.shape == (300, 600, 3)

@@ -554,24 +554,20 @@ impl ViewerApp {
                 self.pick(Purpose::Model);
             }
         });
-        ui.horizontal(|ui| {
-            ui.text_edit_singleline(&mut self.export_path);
-            if ui.button("export result").clicked() {
-                self.export_result();
-            }
-            if ui.button("…").clicked() {
-                self.pick(Purpose::ExportResult);
-            }
-        });
-        ui.horizontal(|ui| {
-            ui.text_edit_singleline(&mut self.screenshot_path);
-            if ui.button("screenshot").clicked() {
-                self.save_screenshot();
-            }
-            if ui.button("…").clicked() {
-                self.pick(Purpose::Screenshot);
-            }
-        });
+        let (export, pick_export) = path_row(ui, &mut self.export_path, "export result");
+        if export {
+            self.export_result();
+        }
+        if pick_export {
+            self.pick(Purpose::ExportResult);
+        }
+        let (shot, pick_shot) = path_row(ui, &mut self.screenshot_path, "screenshot");
+        if shot {
+            self.save_screenshot();
+        }
+        if pick_shot {
+            self.pick(Purpose::Screenshot);
+        }
         if let Some(message) = &self.message {
             ui.small(message.as_str());
         }
@@ -708,6 +704,16 @@ impl ViewerApp {
         });
         ctx.request_repaint();
     }
+}
+
+/// A path field with its action button and a "…" button for the file dialog; returns whether
+/// each button was clicked.
+fn path_row(ui: &mut egui::Ui, path: &mut String, action: &str) -> (bool, bool) {
+    ui.horizontal(|ui| {
+        ui.text_edit_singleline(path);
+        (ui.button(action).clicked(), ui.button("…").clicked())
+    })
+    .inner
 }
 
 /// A legend: a viridis bar with its ends, or named swatches.

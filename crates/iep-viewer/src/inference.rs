@@ -40,16 +40,10 @@ impl Transfer {
 
     /// The pose codes of a and b.
     pub fn encode(&self, pose: &Mesh, shape: &Mesh) -> Result<Codes, String> {
+        // Batched where the vertex counts agree (iep-infer groups them).
         let mut codes = self
             .model
             .encode_poses(&[pose, shape])
-            .or_else(|_| {
-                // Different vertex counts cannot share a batch.
-                Ok::<_, iep_infer::InferError>(vec![
-                    self.model.encode_pose(pose)?,
-                    self.model.encode_pose(shape)?,
-                ])
-            })
             .map_err(|e| e.to_string())?;
         let shape_code = codes.pop().expect("two codes");
         let pose_code = codes.pop().expect("two codes");

@@ -236,8 +236,7 @@ impl Scene {
                     .zip(shape.positions())
                     .map(|(r, s)| r.distance(*s))
                     .collect();
-                let (colours, legend) = colormap::scale(&d, "displacement from b (mesh units)");
-                (colours, legend)
+                colormap::scale(&d, "displacement from b (mesh units)")
             }),
             ColourMap::GeodesicDistortion => against_shape().and_then(|result| {
                 let d =

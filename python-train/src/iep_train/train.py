@@ -290,6 +290,18 @@ class Batches:
         return self.meshes[a], self.meshes[b], self.meshes[y]
 
 
+@dataclass(frozen=True)
+class Step:
+    """One unsupervised iteration's inputs, shared by the D and G steps: the batch, its stage,
+    and D_Lap's sample and reference patches (``None`` when D_Lap is off or not yet on)."""
+
+    pose: Tensor
+    shape: Tensor
+    stage: int
+    sample: losses.ExtrinsicSample | None
+    refs: Tensor | None
+
+
 class Trainer:
     """One run: the networks, the data, the schedule, and one method per step."""
 
@@ -384,18 +396,12 @@ class Trainer:
         if sample is not None:
             with torch.no_grad():
                 refs = losses.reference_patches(pose, self.operator, sample)
-        logs = self.discriminator_step(pose, shape, stage, sample, refs)
-        return logs | self.generator_step(pose, shape, stage, sample, refs)
+        step = Step(pose, shape, stage, sample, refs)
+        return self.discriminator_step(step) | self.generator_step(step)
 
-    def discriminator_step(
-        self,
-        pose: Tensor,
-        shape: Tensor,
-        stage: int,
-        sample: losses.ExtrinsicSample | None,
-        refs: Tensor | None,
-    ) -> dict[str, float]:
+    def discriminator_step(self, step: Step) -> dict[str, float]:
         n, c = self.nets, self.config
+        pose, shape, stage, sample, refs = step.pose, step.shape, step.stage, step.sample, step.refs
         with torch.no_grad():
             code = n.encoder(pose)
             fakes = [n.generator(code, pose)]
@@ -425,15 +431,9 @@ class Trainer:
         n.d_optimiser.step()
         return logs
 
-    def generator_step(
-        self,
-        pose: Tensor,
-        shape: Tensor,
-        stage: int,
-        sample: losses.ExtrinsicSample | None,
-        refs: Tensor | None,
-    ) -> dict[str, float]:
+    def generator_step(self, step: Step) -> dict[str, float]:
         n, c, w = self.nets, self.config, self.config.weights
+        pose, shape, stage, sample, refs = step.pose, step.shape, step.stage, step.sample, step.refs
         code = n.encoder(pose)
         rec = n.generator(code, pose)
         terms = {
