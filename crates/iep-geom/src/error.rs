@@ -76,6 +76,9 @@ pub enum GeomError {
         /// The budget.
         budget_bytes: u64,
     },
+    /// A linear system that must be positive definite is not (and so cannot be factored).
+    #[error("{0}")]
+    NotPositiveDefinite(String),
     /// An argument outside its documented range.
     #[error("invalid argument: {0}")]
     InvalidArgument(String),

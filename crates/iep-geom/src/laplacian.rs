@@ -27,8 +27,8 @@ pub fn uniform_laplacian(mesh: &Mesh) -> CsMat<f64> {
 }
 
 /// The cotangent Laplacian: `w_ij = (cot α_ij + cot β_ij) / 2`, with `α, β` the angles opposite
-/// edge `ij`. Zero-area faces contribute nothing (their cotangents are undefined); find them
-/// with [`Mesh::validate`].
+/// edge `ij` (the weights of [`cotan_weights`]). Zero-area faces contribute nothing (their
+/// cotangents are undefined); find them with [`Mesh::validate`].
 ///
 /// ```
 /// use glam::Vec3;
@@ -39,6 +39,21 @@ pub fn uniform_laplacian(mesh: &Mesh) -> CsMat<f64> {
 /// assert!(l.get(1, 2).unwrap().abs() < 1e-12); // ½ cot 90°
 /// ```
 pub fn cotan_laplacian(mesh: &Mesh) -> CsMat<f64> {
+    from_edge_weights(mesh.topology(), &cotan_weights(mesh))
+}
+
+/// The cotangent weight `w_e = (cot α + cot β) / 2` of every edge, in the order of
+/// [`Topology::edges`]: the off-diagonal entries of [`cotan_laplacian`]. An edge opposite an
+/// obtuse angle can have a negative weight; zero-area faces contribute nothing.
+///
+/// ```
+/// use glam::Vec3;
+/// let mesh = iep_geom::Mesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
+/// // Edges [0,1], [0,2], [1,2]: ½ cot 45°, ½ cot 45°, ½ cot 90°.
+/// let w = iep_geom::laplacian::cotan_weights(&mesh);
+/// assert!((w[0] - 0.5).abs() < 1e-12 && (w[1] - 0.5).abs() < 1e-12 && w[2].abs() < 1e-12);
+/// ```
+pub fn cotan_weights(mesh: &Mesh) -> Vec<f64> {
     let topology = mesh.topology();
     let p = mesh.positions();
     let mut weights = vec![0.0f64; topology.edges().len()];
@@ -56,7 +71,7 @@ pub fn cotan_laplacian(mesh: &Mesh) -> CsMat<f64> {
             weights[edge_index(topology, face[i], face[j])] += u.dot(v) / twice_area / 2.0;
         }
     }
-    from_edge_weights(topology, &weights)
+    weights
 }
 
 /// The lumped (barycentric) mass matrix: diagonal, `M_ii` = a third of the area of the faces

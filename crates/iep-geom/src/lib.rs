@@ -3,7 +3,8 @@
 //! The geometry of IEP-GAN pose transfer, in one place: meshes and their [`Topology`], OBJ and
 //! PLY [`io`], uniform and cotangent Laplacians, Laplacian smoothing and the smoothing group
 //! `L_group`, the per-vertex distortion ranking that picks patch seeds, Dijkstra patch
-//! geodesics, and the evaluation metrics. python-train uses these same functions through the
+//! geodesics, the evaluation metrics, and an as-rigid-as-possible ([`Arap`]) solver with the pose
+//! transfer through vertex correspondence ([`correspondence_transfer`]). python-train uses these same functions through the
 //! `iep_geom` Python binding.
 //!
 //! Conventions: positions are `f32` ([`glam::Vec3`]), sums accumulate in `f64`; the Laplacian is
@@ -19,6 +20,7 @@
 //! assert_eq!(patches[0].distances.size(), 100);
 //! ```
 
+pub mod arap;
 pub mod error;
 pub mod geodesic;
 pub mod io;
@@ -30,13 +32,14 @@ pub mod ranking;
 pub mod smoothing;
 pub mod topology;
 
+pub use arap::{Arap, Constraints, ShapeTransfer, TransferOptions, correspondence_transfer};
 pub use error::{GeomError, MeshProblem, Result};
 pub use geodesic::{
     Connectivity, DEFAULT_ALL_PAIRS_BUDGET, DEFAULT_PATCH_SIZE, DistanceMatrix, GeodesicGraph,
     Patch, PathIncidence, links,
 };
 pub use io::{load_mesh, save_mesh};
-pub use laplacian::{cotan_laplacian, mass_matrix, uniform_laplacian};
+pub use laplacian::{cotan_laplacian, cotan_weights, mass_matrix, uniform_laplacian};
 pub use mesh::{Mesh, Validation, bounding_box, bounding_box_center};
 pub use metrics::{
     DEFAULT_DISTORTION_SAMPLES, disentanglement_error, geodesic_distortion,

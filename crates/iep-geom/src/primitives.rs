@@ -35,6 +35,42 @@ pub fn grid(cells_x: usize, cells_y: usize, spacing: f32) -> Mesh {
     Mesh::new(positions, faces).expect("a grid is a valid mesh")
 }
 
+/// An open tube along `z`: `rings` circles of `segments` vertices each, of radius `radius`,
+/// evenly spaced from `z = 0` to `z = length`, neighbouring rings joined by triangle strips.
+/// Vertex `ring · segments + k` sits at angle `2πk / segments` on ring `ring`.
+///
+/// ```
+/// let tube = iep_geom::primitives::cylinder(5, 12, 0.5, 2.0);
+/// assert_eq!(tube.vertex_count(), 60);
+/// assert_eq!(tube.face_count(), 2 * 12 * 4);
+/// assert!((tube.positions()[12].z - 0.5).abs() < 1e-6); // ring 1 at z = 2 / 4
+/// ```
+pub fn cylinder(rings: usize, segments: usize, radius: f32, length: f32) -> Mesh {
+    assert!(
+        rings >= 2 && segments >= 3,
+        "a cylinder needs 2 rings of 3 vertices"
+    );
+    let positions = (0..rings)
+        .flat_map(|r| {
+            let z = length * r as f32 / (rings - 1) as f32;
+            (0..segments).map(move |k| {
+                let angle = std::f32::consts::TAU * k as f32 / segments as f32;
+                Vec3::new(radius * angle.cos(), radius * angle.sin(), z)
+            })
+        })
+        .collect();
+    let faces = (0..rings - 1)
+        .flat_map(|r| {
+            (0..segments).flat_map(move |k| {
+                let v = |ring: usize, k: usize| (ring * segments + k % segments) as u32;
+                let (a, b, c, d) = (v(r, k), v(r, k + 1), v(r + 1, k + 1), v(r + 1, k));
+                [[a, b, c], [a, c, d]]
+            })
+        })
+        .collect();
+    Mesh::new(positions, faces).expect("a cylinder is a valid mesh")
+}
+
 /// A unit sphere: the icosahedron with each face split into four `subdivisions` times, every
 /// vertex projected onto the sphere. `10 · 4^s + 2` vertices.
 ///

@@ -155,26 +155,44 @@ impl Topology {
 
     /// Number of connected components of the edge graph, counting isolated vertices.
     pub fn component_count(&self) -> usize {
-        let mut seen = vec![false; self.vertex_count];
+        self.component_labels()
+            .iter()
+            .max()
+            .map_or(0, |&last| last as usize + 1)
+    }
+
+    /// The connected component of every vertex of the edge graph, numbered `0, 1, …` in the
+    /// order of each component's smallest vertex (an isolated vertex is a component).
+    ///
+    /// ```
+    /// use glam::Vec3;
+    /// let two = iep_geom::Mesh::new(
+    ///     vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z, Vec3::ONE, -Vec3::X],
+    ///     vec![[0, 1, 2], [3, 4, 5]],
+    /// ).unwrap();
+    /// assert_eq!(two.topology().component_labels(), vec![0, 0, 0, 1, 1, 1]);
+    /// ```
+    pub fn component_labels(&self) -> Vec<u32> {
+        let mut label = vec![u32::MAX; self.vertex_count];
         let mut stack = Vec::new();
         let mut components = 0;
         for start in 0..self.vertex_count {
-            if seen[start] {
+            if label[start] != u32::MAX {
                 continue;
             }
-            components += 1;
-            seen[start] = true;
+            label[start] = components;
             stack.push(start);
             while let Some(v) = stack.pop() {
                 for &n in self.neighbors(v) {
-                    if !seen[n as usize] {
-                        seen[n as usize] = true;
+                    if label[n as usize] == u32::MAX {
+                        label[n as usize] = components;
                         stack.push(n as usize);
                     }
                 }
             }
+            components += 1;
         }
-        components
+        label
     }
 }
 
