@@ -13,7 +13,7 @@ import pytest
 
 from iep_train.data.loaders import SyntheticBodies
 from iep_train.data.synth import SynthConfig, generate
-from iep_train.evaluate import SPLITS, UNCHANGED, evaluate, pairs, table
+from iep_train.evaluate import COPIED, GEOMETRIC, SPLITS, UNCHANGED, evaluate, pairs, table
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +48,7 @@ def test_an_oracle_scores_zero_and_the_baseline_what_iep_geom_says(
                 if k is not None:
                     truth[(ds.vertices(i).tobytes(), ds.vertices(j).tobytes())] = ds.vertices(k)
 
-    def oracle(pose: np.ndarray, shape: np.ndarray) -> np.ndarray:
+    def oracle(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
         return truth[(pose.tobytes(), shape.tobytes())]
 
     report = evaluate({"oracle": (oracle, {})}, test_set, tmp_path, pair_count=8, seed=3)
@@ -57,6 +57,7 @@ def test_an_oracle_scores_zero_and_the_baseline_what_iep_geom_says(
     for split in SPLITS:
         ours = report["models"]["oracle"]["splits"][split]
         assert ours["disentanglement_error"] == 0.0 and ours["pmd_1e4"] == 0.0
+        assert ours["edge_length_error"] == 0.0
         base = report["models"][UNCHANGED]["splits"][split]
         assert base["geodesic_distortion"] == 0.0 and base["disentanglement_error"] > 0.01
     # The baseline's figure, recomputed from the same pairs.
@@ -89,3 +90,32 @@ def test_a_file_that_is_no_model_is_named(test_set: Path, tmp_path: Path) -> Non
     )
     assert run.returncode != 0
     assert "bad.pt: not an exported iep model" in run.stderr
+
+
+#: The figures measured independently of this project, in numpy, on the default set's
+#: 2,500-vertex test splits with 48 pairs per split (drawn otherwise than `pairs` draws them):
+#: mean vertex error in metres after bounding-box centring. The geometric transfer must
+#: reproduce its own within 2 mm; the trivial answers depend more on which pairs are drawn
+#: (over all pairs of the splits they are 0.333 / 0.317 / 0.317 and 0.0216 / 0.0525 / 0.0218).
+MEASURED = {
+    UNCHANGED: (0.314, 0.311, 0.330),
+    COPIED: (0.0224, 0.0591, 0.0218),
+    GEOMETRIC: (0.0214, 0.0231, 0.0219),
+}
+
+
+def test_the_geometric_transfer_reproduces_the_measured_figures(
+    test_set: Path, tmp_path: Path
+) -> None:
+    report = evaluate({}, test_set, tmp_path, pair_count=48, seed=0, picture_pairs=1)
+    rows = report["models"]
+    for name, figures in MEASURED.items():
+        tolerance = (lambda x: 0.002) if name == GEOMETRIC else (lambda x: 0.1 * x)
+        for split, expected in zip(SPLITS, figures, strict=True):
+            got = rows[name]["splits"][split]["disentanglement_error"]
+            assert abs(got - expected) < tolerance(expected), f"{name}, {split}: {got:.4f} m"
+    for split in SPLITS:
+        geometric, copied = rows[GEOMETRIC]["splits"][split], rows[COPIED]["splits"][split]
+        # It beats copying the pose source in identity and in geodesics.
+        assert geometric["edge_length_error"] < 0.8 * copied["edge_length_error"]
+        assert geometric["geodesic_distortion"] < copied["geodesic_distortion"]

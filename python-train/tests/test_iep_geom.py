@@ -313,3 +313,108 @@ def test_pmd_and_disentanglement_error_closed_form() -> None:
     assert iep_geom.pmd(a, a + 7) == pytest.approx(0.0)
     with pytest.raises(ValueError, match="vertex i"):
         iep_geom.pmd(a, b[:1])
+
+
+# --- ARAP and the transfer through vertex correspondence ------------------------------------
+
+
+def icosphere() -> tuple[np.ndarray, np.ndarray]:
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    return sphere.vertices.astype(np.float32), sphere.faces.astype(np.int64)
+
+
+def test_arap_agrees_with_libigl_with_hard_handles() -> None:
+    """libigl's ARAP ('spokes' energy, the one we minimise) and ours, from the same start with
+    the same hard handles and the same number of local–global iterations."""
+    import igl
+
+    v, f = icosphere()
+    # Every cotangent weight is positive here, so our clamping at zero changes nothing.
+    off_diagonal = iep_geom.cotan_laplacian(v, f).tocoo()
+    assert off_diagonal.data[off_diagonal.row != off_diagonal.col].min() > 0
+    bottom, top = np.flatnonzero(v[:, 2] < -0.7), np.flatnonzero(v[:, 2] > 0.7)
+    handles = np.concatenate([bottom, top])
+    turn = np.array([[np.cos(0.6), -np.sin(0.6), 0], [np.sin(0.6), np.cos(0.6), 0], [0, 0, 1]])
+    targets = v.astype(np.float64).copy()
+    targets[top] = targets[top] @ turn.T + [0.3, 0.0, 0.4]
+
+    for iterations in [1, 5]:
+        data = igl.ARAPData()
+        data.energy = igl.ARAP_ENERGY_TYPE_SPOKES
+        data.max_iter = iterations
+        igl.arap_precomputation(v.astype(np.float64), f, 3, handles.astype(np.int32), data)
+        theirs = igl.arap_solve(targets[handles], data, v.astype(np.float64))
+        ours = iep_geom.Arap(v, f, hard=handles).deform(v, targets, iterations)
+        assert ours.dtype == np.float32
+        np.testing.assert_allclose(ours[handles], targets[handles], atol=1e-6)
+        moved = np.abs(theirs - v).max()
+        assert moved > 0.1  # a real deformation, not the rest shape
+        np.testing.assert_allclose(ours, theirs, atol=2e-5 * moved)
+
+
+def test_arap_local_and_global_steps_compose_to_deform() -> None:
+    v, f = icosphere()
+    arap = iep_geom.Arap(v, f, soft=np.arange(len(v)), soft_weights=1e-3)
+    assert arap.mean_diagonal > 0
+    squeezed = v * np.array([1.0, 1.0, 0.5], np.float32)
+    rotations = arap.rotations(squeezed)
+    assert rotations.shape == (len(v), 3, 3)
+    np.testing.assert_allclose(np.linalg.det(rotations), 1.0, atol=1e-9)
+    np.testing.assert_allclose(
+        arap.solve(rotations, squeezed), arap.deform(squeezed, squeezed, 1), atol=1e-6
+    )
+    # Rigidly turned: every rotation is the turn, and the solve gives the turned sphere back.
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    turned = (v @ turn.T).astype(np.float32)
+    np.testing.assert_allclose(
+        arap.rotations(turned), np.broadcast_to(turn, (len(v), 3, 3)), atol=1e-5
+    )
+    np.testing.assert_allclose(arap.deform(turned, turned, 3), turned, atol=1e-5)
+
+
+def test_arap_errors_are_value_errors_naming_the_element() -> None:
+    v, f = icosphere()
+    with pytest.raises(ValueError, match="at least one constrained vertex"):
+        iep_geom.Arap(v, f)
+    with pytest.raises(ValueError, match=f"vertex {len(v)} is out of range"):
+        iep_geom.Arap(v, f, hard=[len(v)])
+    with pytest.raises(ValueError, match="soft_weights has 2 entries for 3 soft vertices"):
+        iep_geom.Arap(v, f, soft=[0, 1, 2], soft_weights=[1.0, 2.0])
+    arap = iep_geom.Arap(v, f, hard=[0])
+    with pytest.raises(ValueError, match=r"shape \(n, 3, 3\)"):
+        arap.solve(np.zeros((len(v), 3, 2)), v)
+    with pytest.raises(ValueError, match="rest shape of"):
+        arap.deform(v[:-1], v[:-1])
+
+
+def test_correspondence_transfer_of_a_body_onto_itself_and_onto_another(body) -> None:
+    v, f = body
+    np.testing.assert_allclose(iep_geom.correspondence_transfer(v, v, f), v, atol=1e-5)
+    # Pose: the body with its upper half turned a quarter about the vertical axis through its
+    # centre; shape: the body 20 % wider. The result keeps the shape's edges and takes the pose.
+    centre = (v.min(0) + v.max(0)) / 2
+    upper = v[:, 2] > centre[2]
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], np.float32)
+    pose = v.copy()
+    pose[upper] = (v[upper] - centre) @ turn.T + centre
+    shape = v * np.array([1.2, 1.0, 1.0], np.float32)
+    result = iep_geom.correspondence_transfer(pose, shape, f)
+    assert result.dtype == np.float32 and result.shape == v.shape
+    edge = iep_geom.edge_length_error
+    assert edge(result, shape, f) < 0.5 * edge(pose, shape, f)
+    # Away from the seam, the upper half is turned like the pose's (checked on x/y extents).
+    top = v[:, 2] > centre[2] + 0.3 * (v[:, 2].max() - centre[2])
+    width, depth, _ = np.ptp(result[top], axis=0)
+    assert depth > 1.1 * width  # the wider axis now runs along y
+    with pytest.raises(ValueError, match="positions given for a topology"):
+        iep_geom.correspondence_transfer(pose[:-1], shape, f)
+    with pytest.raises(ValueError, match="at least one iteration"):
+        iep_geom.correspondence_transfer(pose, shape, f, iterations=0)
+
+
+def test_edge_length_error_closed_form() -> None:
+    v, f = right_triangle()
+    assert iep_geom.edge_length_error(v * 3, v, f) == pytest.approx(2.0)
+    assert iep_geom.edge_length_error(v + 5, v, f) == 0.0

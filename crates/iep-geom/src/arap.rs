@@ -256,7 +256,9 @@ impl Arap {
             .collect())
     }
 
-    /// `iterations` local–global steps from `initial` positions (at least one).
+    /// `iterations` local–global steps from `initial` positions (at least one). The hard
+    /// constrained vertices are put at their targets before the first local step (as libigl's
+    /// `arap_solve` does), so that its rotations already see them there.
     pub fn deform(
         &self,
         initial: &[Vec3],
@@ -268,7 +270,15 @@ impl Arap {
                 "ARAP needs at least one local–global iteration".into(),
             ));
         }
-        let mut current = self.solve(&self.rotations(initial)?, targets)?;
+        self.check_count(initial.len(), "initial positions")?;
+        self.check_count(targets.len(), "targets")?;
+        let initial: Vec<Vec3> = (0..initial.len())
+            .map(|i| match self.unknown[i] {
+                Some(_) => initial[i],
+                None => targets[i],
+            })
+            .collect();
+        let mut current = self.solve(&self.rotations(&initial)?, targets)?;
         for _ in 1..iterations {
             current = self.solve(&self.rotations(&current)?, targets)?;
         }

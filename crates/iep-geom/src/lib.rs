@@ -42,7 +42,7 @@ pub use io::{load_mesh, save_mesh};
 pub use laplacian::{cotan_laplacian, cotan_weights, mass_matrix, uniform_laplacian};
 pub use mesh::{Mesh, Validation, bounding_box, bounding_box_center};
 pub use metrics::{
-    DEFAULT_DISTORTION_SAMPLES, disentanglement_error, geodesic_distortion,
+    DEFAULT_DISTORTION_SAMPLES, disentanglement_error, edge_length_error, geodesic_distortion,
     geodesic_distortion_per_vertex, pmd,
 };
 pub use ranking::{DEFAULT_SEEDS, distortion_ranking, distortion_ranking_pair, top_n};

@@ -152,6 +152,39 @@ pub fn disentanglement_error(a: &[Vec3], b: &[Vec3]) -> Result<f64> {
     centred_distances(a, b).map(|d| d.iter().sum::<f64>() / d.len() as f64)
 }
 
+/// Mean relative edge-length error of `a` against `b` (the reference, the ground truth in an
+/// evaluation): the mean over edges of `|ℓ_a − ℓ_b| / ℓ_b`. Scale-free and blind to rigid
+/// motions, it measures identity (the intrinsic shape) where vertex errors measure pose.
+/// Edges of zero length in `b` are skipped.
+///
+/// ```
+/// use glam::Vec3;
+/// let b = iep_geom::Mesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
+/// // Twice as large: every edge is 100 % longer.
+/// let a = b.with_positions(b.positions().iter().map(|p| *p * 2.0).collect()).unwrap();
+/// assert!((iep_geom::edge_length_error(&a, &b).unwrap() - 1.0).abs() < 1e-6);
+/// ```
+pub fn edge_length_error(a: &Mesh, b: &Mesh) -> Result<f64> {
+    a.same_topology(b)?;
+    let (la, lb) = (a.edge_lengths(), b.edge_lengths());
+    let (sum, count) = la
+        .iter()
+        .zip(&lb)
+        .filter(|&(_, &reference)| reference > 0.0)
+        .fold((0.0f64, 0usize), |(sum, count), (&x, &reference)| {
+            (
+                sum + f64::from((x - reference).abs() / reference),
+                count + 1,
+            )
+        });
+    if count == 0 {
+        return Err(GeomError::InvalidArgument(
+            "the reference mesh has no edge of positive length".into(),
+        ));
+    }
+    Ok(sum / count as f64)
+}
+
 fn centred_distances(a: &[Vec3], b: &[Vec3]) -> Result<Vec<f64>> {
     if a.len() != b.len() || a.is_empty() {
         return Err(GeomError::TopologyMismatch(format!(
@@ -185,6 +218,39 @@ mod tests {
             .collect();
         assert!(pmd(a.positions(), &moved).unwrap() < 1e-12);
         assert!(disentanglement_error(a.positions(), &moved).unwrap() < 1e-6);
+    }
+
+    #[test]
+    fn edge_length_error_ignores_rigid_motions_and_sees_a_stretch() {
+        let sphere = crate::primitives::icosphere(2);
+        let turn = glam::Quat::from_rotation_x(0.9);
+        let moved = sphere
+            .with_positions(
+                sphere
+                    .positions()
+                    .iter()
+                    .map(|&p| turn * p + Vec3::ONE)
+                    .collect(),
+            )
+            .unwrap();
+        assert!(edge_length_error(&moved, &sphere).unwrap() < 1e-6);
+        // Stretched 10 % along x: edges gain between 0 and 10 %, some of them a lot.
+        let stretched = sphere
+            .with_positions(
+                sphere
+                    .positions()
+                    .iter()
+                    .map(|&p| p * Vec3::new(1.1, 1.0, 1.0))
+                    .collect(),
+            )
+            .unwrap();
+        let error = edge_length_error(&stretched, &sphere).unwrap();
+        assert!(error > 0.02 && error < 0.1, "{error}");
+        let other = crate::primitives::icosphere(1);
+        assert!(matches!(
+            edge_length_error(&other, &sphere),
+            Err(GeomError::TopologyMismatch(_))
+        ));
     }
 
     #[test]

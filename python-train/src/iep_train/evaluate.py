@@ -1,16 +1,20 @@
 """Evaluation on a synthetic set's test splits.
 
     python -m iep_train.evaluate model.pt --data DATA --reference supervised=sup.pt --out DIR
+    python -m iep_train.evaluate --data DATA --out DIR        # the geometric rows alone
 
 For each test split (``unseen_subjects``: held-out subjects in seen poses; ``unseen_poses``;
 ``unseen_both``) it draws pairs (pose source: subject s¹ in pose p; shape source: subject
 s² ≠ s¹ in pose q ≠ p) whose ground truth, s² in pose p, is in the split, and measures for each
-model the disentanglement error (mean vertex L2 to the ground truth after bounding-box
-centring, in the mesh units), PMD (×10⁻⁴) and the geodesic distortion of the result against the
-shape source (``iep_geom``). Rows: the model, the trivial "shape unchanged" baseline and any
-``--reference`` models (a supervised reference is labelled so by its own metadata). Writes
-``report.json`` and ``report.png`` (pose source | shape source | results | ground truth).
-Ground truth is read here, and only here.
+row the disentanglement error (mean vertex L2 to the ground truth after bounding-box
+centring, in the mesh units), PMD (×10⁻⁴), the mean relative edge-length error to the ground
+truth (identity: the intrinsic shape) and the geodesic distortion of the result against the
+shape source (``iep_geom``). Rows: the two trivial answers ("shape unchanged" and "pose source
+copied", centred on the shape source), the geometric transfer through vertex correspondence
+(``iep_geom.correspondence_transfer``, no model), the model and any ``--reference`` models (a
+supervised reference is labelled so by its own metadata). Writes ``report.json`` and
+``report.png`` (pose source | shape source | results | ground truth). Ground truth is read
+here, and only here.
 """
 
 from __future__ import annotations
@@ -30,10 +34,31 @@ from iep_train.data.loaders import SyntheticBodies
 from iep_train.data.preview import render_grid
 
 SPLITS = ("unseen_subjects", "unseen_poses", "unseen_both")
-#: The trivial baseline's row name.
+#: The row names of the two trivial answers and of the geometric transfer.
 UNCHANGED = "shape unchanged"
+COPIED = "pose source copied"
+GEOMETRIC = "geometric"
 
-Transfer = Callable[[np.ndarray, np.ndarray], np.ndarray]
+#: ``transfer(pose, shape, faces) -> result``: a row of the evaluation.
+Transfer = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+def pose_copied(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The pose source itself, moved so that its bounding-box centre is the shape source's."""
+    pose_centre = (pose.min(axis=0) + pose.max(axis=0)) / 2
+    shape_centre = (shape.min(axis=0) + shape.max(axis=0)) / 2
+    return pose - pose_centre + shape_centre
+
+
+#: The rows every report starts with: both trivial answers and the geometric transfer.
+BASELINES: dict[str, tuple[Transfer, dict]] = {
+    UNCHANGED: (lambda pose, shape, faces: shape, {"baseline": True}),
+    COPIED: (pose_copied, {"baseline": True}),
+    GEOMETRIC: (
+        lambda pose, shape, faces: iep_geom.correspondence_transfer(pose, shape, faces),
+        {"baseline": True},
+    ),
+}
 
 
 def pairs(dataset: SyntheticBodies, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -68,7 +93,7 @@ def load_model(path: Path) -> tuple[Transfer, dict]:
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ValueError(f"{path}: not an exported iep model: {first}") from e
 
-    def transfer(pose: np.ndarray, shape: np.ndarray) -> np.ndarray:
+    def transfer(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
         with torch.no_grad():
             out = model(torch.from_numpy(pose[None]), torch.from_numpy(shape[None]))
         return out[0].numpy()
@@ -80,17 +105,20 @@ def measure(
     transfer: Transfer, dataset: SyntheticBodies, triples: np.ndarray
 ) -> tuple[dict[str, float], list[np.ndarray]]:
     """Mean metrics of one model over the triples, and its results."""
-    errors, pmds, distortions, results = [], [], [], []
+    errors, pmds, edges, distortions, results = [], [], [], [], []
+    faces = dataset.faces
     for i, j, k in triples:
         shape, truth = dataset.vertices(j), dataset.vertices(k)
-        out = np.ascontiguousarray(transfer(dataset.vertices(i), shape), dtype=np.float32)
+        out = np.ascontiguousarray(transfer(dataset.vertices(i), shape, faces), dtype=np.float32)
         results.append(out)
         errors.append(iep_geom.disentanglement_error(out, truth))
         pmds.append(iep_geom.pmd(out, truth) * 1e4)
-        distortions.append(iep_geom.geodesic_distortion(out, shape, dataset.faces))
+        edges.append(iep_geom.edge_length_error(out, truth, faces))
+        distortions.append(iep_geom.geodesic_distortion(out, shape, faces))
     return {
         "disentanglement_error": float(np.mean(errors)),
         "pmd_1e4": float(np.mean(pmds)),
+        "edge_length_error": float(np.mean(edges)),
         "geodesic_distortion": float(np.mean(distortions)),
         "pairs": len(triples),
     }, results
@@ -104,15 +132,17 @@ def evaluate(
     seed: int = 0,
     picture_pairs: int = 4,
 ) -> dict:
-    """Measures every model (and the "shape unchanged" baseline) on every test split; writes
-    ``report.json`` and ``report.png`` into ``out``. Returns the report."""
+    """Measures the baselines (both trivial answers and the geometric transfer) and every model
+    on every test split; writes ``report.json`` and ``report.png`` into ``out``. Returns the
+    report."""
     out.mkdir(parents=True, exist_ok=True)
-    rows = {UNCHANGED: (lambda pose, shape: shape, {"baseline": True})} | models
+    rows = BASELINES | models
     report: dict = {"data": str(data), "pairs_per_split": pair_count, "seed": seed, "models": {}}
     for name, (_, metadata) in rows.items():
         training = metadata.get("training", {})
         report["models"][name] = {
             "supervised": bool(training.get("supervised", False)),
+            "baseline": bool(metadata.get("baseline", False)),
             "trained_vertex_count": training.get("vertex_count"),
             "splits": {},
         }
@@ -146,13 +176,17 @@ def evaluate(
 
 def table(report: dict) -> str:
     """The report as a plain-text table."""
-    lines = [f"{'model':<24}{'split':<18}{'dis. error':>12}{'PMD ×1e-4':>12}{'geo. dist.':>12}"]
+    lines = [
+        f"{'model':<24}{'split':<18}{'dis. error':>12}{'PMD ×1e-4':>12}"
+        f"{'edge err.':>12}{'geo. dist.':>12}"
+    ]
     for name, model in report["models"].items():
         label = name + (" (supervised)" if model["supervised"] else "")
         for split, f in model["splits"].items():
             lines.append(
                 f"{label:<24}{split:<18}{f['disentanglement_error']:>12.4f}"
-                f"{f['pmd_1e4']:>12.2f}{f['geodesic_distortion']:>12.4f}"
+                f"{f['pmd_1e4']:>12.2f}{f['edge_length_error']:>12.4f}"
+                f"{f['geodesic_distortion']:>12.4f}"
             )
     return "\n".join(lines)
 
@@ -163,7 +197,12 @@ def main() -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("model", type=Path, help="an exported model (.pt)")
+    parser.add_argument(
+        "model",
+        type=Path,
+        nargs="?",
+        help="an exported model (.pt); without one, only the baselines and the geometric row",
+    )
     parser.add_argument("--data", type=Path, required=True, help="a synthetic set")
     parser.add_argument(
         "--reference",
@@ -178,7 +217,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True, help="folder for report.json/.png")
     args = parser.parse_args()
     try:
-        models = {args.name: load_model(args.model)}
+        models = {args.name: load_model(args.model)} if args.model else {}
         for item in args.reference:
             name, sep, path = item.partition("=")
             if not sep or not name or not path:
