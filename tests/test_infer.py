@@ -62,6 +62,8 @@ def test_iep_transfer_agrees_with_python(fixtures: Path, small_shape: Path, tmp_
         out = tmp_path / f"out_{shape_path.stem}.obj"
         run = iep(
             "transfer",
+            "--method",
+            "model",
             "--model",
             str(model),
             "--device",
@@ -143,6 +145,38 @@ def test_iep_transfer_over_a_folder_interpolate_and_swap(
         iep_geom.load_mesh(poses / "a.obj")[0],
     )
     np.testing.assert_allclose(a_as_b, expected, atol=1e-5)
+
+
+def test_iep_transfers_geometrically_without_a_model(small_shape: Path, tmp_path: Path) -> None:
+    """Meshes that share faces need no model: `--method geometric` (and `auto`, the default)
+    give the binding's correspondence transfer, even with a --model that does not exist."""
+    a, b = REPO / "assets" / "a.obj", REPO / "assets" / "b.obj"
+    pose, faces = iep_geom.load_mesh(a)
+    shape, _ = iep_geom.load_mesh(b)
+    expected = iep_geom.correspondence_transfer(pose, shape, faces)
+    missing = str(tmp_path / "no_model.pt")
+    for method in ["geometric", "auto"]:
+        out = tmp_path / f"{method}.obj"
+        args = ["transfer", "--method", method, "--model", missing, "--pose", str(a)]
+        run = iep(*args, "--shape", str(b), "--out", str(out))
+        assert run.returncode == 0, run.stderr
+        got, got_faces = iep_geom.load_mesh(out)
+        np.testing.assert_array_equal(got_faces, faces)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5)
+
+    # A pose source of another topology: geometric refuses it, auto needs the model for it.
+    poses = tmp_path / "poses"
+    poses.mkdir()
+    for path in [a, small_shape]:
+        (poses / path.name).write_bytes(path.read_bytes())
+    run = iep("transfer", "--method", "geometric", "--pose", str(poses / small_shape.name),
+              "--shape", str(b), "--out", str(tmp_path / "x.obj"))  # fmt: skip
+    assert run.returncode != 0
+    assert small_shape.name in run.stderr and "faces" in run.stderr, run.stderr
+    run = iep("transfer", "--model", missing, "--pose", str(poses), "--shape", str(b),
+              "--out", str(tmp_path / "many"))  # fmt: skip
+    assert run.returncode != 0
+    assert "needs the model" in run.stderr and "no_model.pt" in run.stderr, run.stderr
 
 
 def test_iep_info_json_is_the_models_metadata(fixtures: Path) -> None:

@@ -2,22 +2,26 @@
 //!
 //! ```text
 //! iep info MODEL [--json]
-//! iep transfer --model M --pose A.obj --shape B.obj --out C.obj   # or --pose DIR --out DIR
+//! iep transfer --pose A.obj --shape B.obj --out C.obj [--method geometric|model|auto] [--model M]
+//! iep transfer --pose DIR --shape B.obj --out DIR
 //! iep interpolate --model M --from A --to B --shape S --steps N --out DIR
 //! iep swap --model M A B --out DIR
 //! ```
 //!
-//! Meshes are OBJ or PLY by extension; every output is written atomically.
+//! Meshes are OBJ or PLY by extension; every output is written atomically. `transfer`'s
+//! default method, `auto`, uses the geometric transfer through vertex correspondence
+//! (iep-geom's ARAP, no model needed) where pose and shape source share their faces, and the
+//! model where they do not.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use iep_geom::Mesh;
+use iep_geom::{Mesh, ShapeTransfer, TransferOptions};
 use iep_infer::{Device, Model};
 use indicatif::{ProgressBar, ProgressStyle};
 
-/// The bundled model, once one is trained (issue 5).
+/// The bundled model.
 const BUNDLED_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/model.pt");
 
 #[derive(Parser)]
@@ -41,6 +45,14 @@ struct ModelArgs {
     device: Device,
 }
 
+/// How `transfer` puts a pose on a body.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Method {
+    Geometric,
+    Model,
+    Auto,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Print a model's metadata.
@@ -57,6 +69,11 @@ enum Command {
     Transfer {
         #[command(flatten)]
         model: ModelArgs,
+        /// geometric: through vertex correspondence (the meshes must share faces; no model);
+        /// model: the learned model (any two meshes); auto: geometric where the faces are
+        /// shared, the model otherwise.
+        #[arg(long, value_enum, default_value_t = Method::Auto)]
+        method: Method,
         /// The pose source, or a folder of pose sources.
         #[arg(long)]
         pose: PathBuf,
@@ -105,10 +122,11 @@ fn main() -> Result<()> {
         } => info(&Model::load(&model, device)?, json),
         Command::Transfer {
             model,
+            method,
             pose,
             shape,
             out,
-        } => transfer(&load_model(&model)?, &pose, &shape, &out),
+        } => transfer(&model, method, &pose, &shape, &out),
         Command::Interpolate {
             model,
             from,
@@ -168,10 +186,70 @@ fn progress(len: usize) -> ProgressBar {
     )
 }
 
-fn transfer(model: &Model, pose: &Path, shape_path: &Path, out: &Path) -> Result<()> {
-    let shape = read(shape_path, "shape source")?;
+/// One shape source and the means to put poses on it: the geometric transfer, factored once
+/// for the shape, and the model, loaded the first time a pose needs it.
+struct Transferer<'a> {
+    method: Method,
+    shape: Mesh,
+    geometric: Option<ShapeTransfer>,
+    model_args: &'a ModelArgs,
+    model: Option<Model>,
+}
+
+impl<'a> Transferer<'a> {
+    fn new(method: Method, shape: Mesh, model_args: &'a ModelArgs) -> Self {
+        Self {
+            method,
+            shape,
+            geometric: None,
+            model_args,
+            model: None,
+        }
+    }
+
+    fn transfer(&mut self, pose: &Mesh, pose_path: &Path) -> Result<Mesh> {
+        let shared = self.shape.same_topology(pose);
+        match (self.method, shared) {
+            (Method::Geometric | Method::Auto, Ok(())) => {
+                if self.geometric.is_none() {
+                    self.geometric =
+                        Some(ShapeTransfer::new(&self.shape, TransferOptions::default())?);
+                }
+                let geometric = self.geometric.as_ref().expect("just built");
+                Ok(geometric.transfer(pose)?)
+            }
+            (Method::Geometric, Err(why)) => bail!(
+                "{}: the geometric method needs a pose source with the shape source's faces \
+                 ({why}); use --method model or auto",
+                pose_path.display()
+            ),
+            (Method::Model | Method::Auto, _) => {
+                if self.model.is_none() {
+                    let model = load_model(self.model_args).with_context(|| {
+                        format!(
+                            "{} does not share the shape source's faces, so it needs the model",
+                            pose_path.display()
+                        )
+                    });
+                    self.model = Some(model?);
+                }
+                let model = self.model.as_ref().expect("just loaded");
+                Ok(model.transfer(pose, &self.shape)?)
+            }
+        }
+    }
+}
+
+fn transfer(
+    model_args: &ModelArgs,
+    method: Method,
+    pose: &Path,
+    shape_path: &Path,
+    out: &Path,
+) -> Result<()> {
+    let mut transferer = Transferer::new(method, read(shape_path, "shape source")?, model_args);
     if !pose.is_dir() {
-        let result = model.transfer(&read(pose, "pose source")?, &shape)?;
+        let result = transferer.transfer(&read(pose, "pose source")?, pose)?;
         return write(out, &result);
     }
     let mut poses: Vec<PathBuf> = std::fs::read_dir(pose)
@@ -197,7 +275,7 @@ fn transfer(model: &Model, pose: &Path, shape_path: &Path, out: &Path) -> Result
                 .to_string_lossy()
                 .into_owned(),
         );
-        let result = model.transfer(&read(path, "pose source")?, &shape)?;
+        let result = transferer.transfer(&read(path, "pose source")?, path)?;
         let name = path.file_stem().unwrap_or_default().to_string_lossy();
         write(&out.join(format!("{name}.obj")), &result)?;
         bar.inc(1);
