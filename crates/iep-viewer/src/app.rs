@@ -1,5 +1,6 @@
-//! The window: three linked views, the latent-code panel, colour maps with legends, files in
-//! and out. All state lives in [`ViewerApp`]; inference runs on the [`Worker`].
+//! The window: three linked views, the method selector and the pose controls, colour maps with
+//! legends, files in and out. All state lives in [`ViewerApp`]; transfers run on the
+//! [`Worker`].
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -13,9 +14,9 @@ use iep_infer::{Device, Metadata};
 
 use crate::camera::OrbitCamera;
 use crate::colormap::Legend;
-use crate::inference::{Codes, Job, Reply, Worker};
+use crate::inference::{Codes, Job, Reply, Request, Worker};
 use crate::render::Renderer;
-use crate::scene::{ColourMap, Colouring, Controls, Loaded, Role, Scene};
+use crate::scene::{ColourMap, Colouring, Controls, Loaded, Method, Role, Scene};
 use crate::views::Views;
 
 /// The views' aspect ratio before the first layout (about that of a 1400 × 720 window).
@@ -30,6 +31,8 @@ pub struct Options {
     pub shape: PathBuf,
     /// The model, if any.
     pub model: Option<PathBuf>,
+    /// The method asked for; `None`: geometric where a and b share faces, the model otherwise.
+    pub method: Option<Method>,
     /// Where inference runs.
     pub device: Device,
     /// Save a screenshot of the whole window here once the result is shown, then close.
@@ -74,6 +77,10 @@ pub struct ViewerApp {
     colourings: [Option<Colouring>; 3],
     wireframe: bool,
     controls: Controls,
+    /// The method in use for the current pair.
+    method: Method,
+    /// The method the user asked for, kept across pairs (`None`: the pair's default).
+    preferred: Option<Method>,
     model: ModelState,
     codes: Option<Codes>,
     generation: u64,
@@ -151,6 +158,8 @@ impl ViewerApp {
             colourings: [None, None, None],
             wireframe: false,
             controls: Controls::reset(0),
+            method: Method::Model,
+            preferred: options.method,
             model,
             codes: None,
             generation: 0,
@@ -183,34 +192,61 @@ impl ViewerApp {
 
     // --- state changes ---------------------------------------------------------------------
 
-    /// The pair changed: drop the result and ask the worker for the new codes.
+    /// The pair changed: drop the result, choose the method for it, and ask the worker for
+    /// the new codes (and, with the geometric method, the result).
     fn new_pair(&mut self) {
         self.generation += 1;
         self.codes = None;
         self.scene.result = None;
         self.colourings = [None, None, None];
+        self.method = match (self.preferred, self.scene.shared_faces()) {
+            (Some(Method::Model), _) | (_, Err(_)) => Method::Model,
+            (Some(Method::Geometric) | None, Ok(())) => Method::Geometric,
+        };
+        if let (Some(Method::Geometric), Err(why)) = (self.preferred, self.scene.shared_faces()) {
+            self.message = Some(format!("the geometric method needs shared faces ({why})"));
+        }
         self.worker.send(Job::Pair {
             generation: self.generation,
             pose: self.scene.pose.mesh.clone(),
             shape: self.scene.shape.mesh.clone(),
         });
+        self.request_result();
     }
 
-    /// Asks for the result of the current controls.
+    /// Asks for the result of the current method and controls.
     fn request_result(&mut self) {
-        let (Some(codes), ModelState::Ready { metadata, .. }) = (&self.codes, &self.model) else {
-            return;
+        let request = match self.method {
+            Method::Geometric => Request::Geometric {
+                blend: self.controls.blend,
+            },
+            Method::Model => {
+                let (Some(codes), ModelState::Ready { metadata, .. }) = (&self.codes, &self.model)
+                else {
+                    return;
+                };
+                Request::Model(
+                    self.controls
+                        .code(&codes.pose, &codes.shape, &metadata.pose_pca),
+                )
+            }
         };
-        let code = self
-            .controls
-            .code(&codes.pose, &codes.shape, &metadata.pose_pca);
         self.next_id += 1;
         self.sent.push((self.next_id, Instant::now()));
-        self.worker.send(Job::Decode {
+        self.worker.send(Job::Result {
             generation: self.generation,
             id: self.next_id,
-            code,
+            request,
         });
+    }
+
+    /// The user chose a method.
+    fn choose_method(&mut self, method: Method) {
+        self.preferred = Some(method);
+        self.method = method;
+        self.scene.result = None;
+        self.colourings[2] = None;
+        self.request_result();
     }
 
     fn open_mesh(&mut self, role: Role, path: &Path) {
@@ -264,12 +300,14 @@ impl ViewerApp {
                     match codes {
                         Ok(codes) => {
                             self.codes = Some(codes);
-                            self.request_result();
+                            if self.method == Method::Model {
+                                self.request_result();
+                            }
                         }
                         Err(e) => self.error = Some(e),
                     }
                 }
-                Reply::Decoded {
+                Reply::Result {
                     generation,
                     id,
                     result,
@@ -474,25 +512,57 @@ impl ViewerApp {
             }
         }
         ui.separator();
-        ui.heading("Pose code");
-        let ready = matches!(self.model, ModelState::Ready { .. }) && self.codes.is_some();
+        ui.heading("Method");
+        let shared = self.scene.shared_faces();
+        let mut chosen = self.method;
+        ui.add_enabled_ui(shared.is_ok(), |ui| {
+            ui.radio_value(&mut chosen, Method::Geometric, Method::Geometric.name())
+                .on_hover_text("ARAP through vertex correspondence: b's own edges, a's rotations")
+                .on_disabled_hover_text(format!(
+                    "a and b must share faces: {}",
+                    shared.as_ref().err().map_or("", String::as_str)
+                ));
+        });
+        ui.radio_value(&mut chosen, Method::Model, Method::Model.name());
+        if chosen != self.method {
+            self.choose_method(chosen);
+        }
+        ui.separator();
+        let model_ready = matches!(self.model, ModelState::Ready { .. }) && self.codes.is_some();
+        let (heading, blend_text, blend_hover) = match self.method {
+            Method::Geometric => (
+                "Pose",
+                "blend rotations b to a",
+                "each vertex's rotation from identity (0: b as it is) to a's (1); outside \
+                 [0, 1] extrapolates",
+            ),
+            Method::Model => (
+                "Pose code",
+                "blend b to a",
+                "0: b's own pose code, 1: a's; outside [0, 1] extrapolates",
+            ),
+        };
+        ui.heading(heading);
         let mut changed = false;
-        ui.add_enabled_ui(ready, |ui| {
+        ui.add_enabled_ui(self.method == Method::Geometric || model_ready, |ui| {
             changed |= ui
                 .add(
                     egui::Slider::new(&mut self.controls.blend, Controls::BLEND_RANGE)
-                        .text("blend b to a"),
+                        .text(blend_text),
                 )
-                .on_hover_text("0: b's own pose, 1: a's pose; outside [0, 1] extrapolates")
+                .on_hover_text(blend_hover)
                 .changed();
-            for (k, value) in self.controls.pca.iter_mut().enumerate() {
-                changed |= ui
-                    .add(
-                        egui::Slider::new(value, Controls::PCA_RANGE)
-                            .text(format!("PC {} (σ)", k + 1)),
-                    )
-                    .changed();
-            }
+            ui.add_enabled_ui(self.method == Method::Model, |ui| {
+                for (k, value) in self.controls.pca.iter_mut().enumerate() {
+                    changed |= ui
+                        .add(
+                            egui::Slider::new(value, Controls::PCA_RANGE)
+                                .text(format!("PC {} (σ)", k + 1)),
+                        )
+                        .on_disabled_hover_text("the model's latent directions")
+                        .changed();
+                }
+            });
             ui.horizontal(|ui| {
                 if ui.button("swap a and b").clicked() {
                     self.scene.swap();
@@ -613,8 +683,8 @@ impl ViewerApp {
                     rects[i] = response.rect;
                     self.camera_input(ui, &response, height);
                     if role == Role::Result && self.scene.result.is_none() {
-                        let why = match &self.model {
-                            ModelState::Missing(why) => why.as_str(),
+                        let why = match (&self.method, &self.model) {
+                            (Method::Model, ModelState::Missing(why)) => why.as_str(),
                             _ => "computing …",
                         };
                         ui.painter().text(
@@ -664,10 +734,12 @@ impl ViewerApp {
             return;
         };
         ctx.request_repaint();
-        let settled = match self.model {
-            ModelState::Ready { .. } => self.scene.result.is_some(),
-            ModelState::Missing(_) => true,
-            ModelState::Loading(_) => false,
+        let settled = match (self.method, &self.model) {
+            (Method::Geometric, _) | (Method::Model, ModelState::Ready { .. }) => {
+                self.scene.result.is_some()
+            }
+            (Method::Model, ModelState::Missing(_)) => true,
+            (Method::Model, ModelState::Loading(_)) => false,
         };
         if !settled || self.screenshot_requested || self.colourings.iter().any(Option::is_none) {
             return;

@@ -1,5 +1,6 @@
-//! Pose transfer off the UI thread: a worker owns the model and always answers the newest
-//! request, so that a slider drag never queues up stale work.
+//! Pose transfer off the UI thread: a worker owns the model and the geometric transfer of the
+//! current pair and always answers the newest request, so that a slider drag never queues up
+//! stale work.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -7,8 +8,53 @@ use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use iep_geom::Mesh;
+use iep_geom::glam::DMat3;
+use iep_geom::{Mesh, ShapeTransfer, TransferOptions};
 use iep_infer::{Device, Metadata, Model, PoseCode};
+
+/// The geometric transfer of one pair that shares faces: the shape source's system factored
+/// and the per-vertex rotations to the pose source computed once, so that the blend slider
+/// costs one solve.
+pub struct Geometric {
+    pose: Arc<Mesh>,
+    transfer: ShapeTransfer,
+    rotations: Vec<DMat3>,
+}
+
+impl Geometric {
+    /// Prepares the transfer of `pose` onto `shape`; an error (as text) when they do not share
+    /// faces.
+    pub fn new(pose: Arc<Mesh>, shape: &Mesh) -> Result<Geometric, String> {
+        let transfer =
+            ShapeTransfer::new(shape, TransferOptions::default()).map_err(|e| e.to_string())?;
+        let rotations = transfer.rotations(&pose).map_err(|e| e.to_string())?;
+        Ok(Geometric {
+            pose,
+            transfer,
+            rotations,
+        })
+    }
+
+    /// The shape source with its rotations blended from none (0) to the pose source's (1);
+    /// outside [0, 1] extrapolates.
+    pub fn blend(&self, blend: f32) -> Result<Mesh, String> {
+        self.transfer
+            .solve_blend(&self.pose, &self.rotations, f64::from(blend))
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// What the result view asks for.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Request {
+    /// The model's decode of this pose code onto b.
+    Model(PoseCode),
+    /// The geometric transfer with this rotation blend.
+    Geometric {
+        /// 0: b as it is, 1: b in a's pose.
+        blend: f32,
+    },
+}
 
 /// The pose codes of the current pair.
 #[derive(Debug, Clone, PartialEq)]
@@ -72,14 +118,14 @@ pub enum Job {
         /// b.
         shape: Arc<Mesh>,
     },
-    /// Decode `code` onto the current pair's b.
-    Decode {
-        /// The pair it was computed for (stale pairs are skipped).
+    /// A result for the current pair.
+    Result {
+        /// The pair it was asked for (stale pairs are skipped).
         generation: u64,
         /// Echoed in the reply.
         id: u64,
-        /// The pose code.
-        code: PoseCode,
+        /// How to compute it.
+        request: Request,
     },
 }
 
@@ -94,15 +140,15 @@ pub enum Reply {
         /// The codes, or why not.
         codes: Result<Codes, String>,
     },
-    /// The result of decode `id`.
-    Decoded {
+    /// Result `id`.
+    Result {
         /// As in the request.
         generation: u64,
         /// As in the request.
         id: u64,
         /// The re-posed b, or why not.
         result: Result<Arc<Mesh>, String>,
-        /// Time in the model.
+        /// Time in the model or the solver.
         elapsed: Duration,
     },
 }
@@ -157,7 +203,7 @@ impl Drop for Worker {
 struct Pending {
     model: Option<PathBuf>,
     pair: Option<(u64, Arc<Mesh>, Arc<Mesh>)>,
-    decode: Option<(u64, u64, PoseCode)>,
+    result: Option<(u64, u64, Request)>,
 }
 
 impl Pending {
@@ -169,18 +215,42 @@ impl Pending {
                 pose,
                 shape,
             } => self.pair = Some((generation, pose, shape)),
-            Job::Decode {
+            Job::Result {
                 generation,
                 id,
-                code,
-            } => self.decode = Some((generation, id, code)),
+                request,
+            } => self.result = Some((generation, id, request)),
+        }
+    }
+}
+
+/// The worker's pair: its generation, a, b, and its geometric transfer once asked for.
+struct Pair {
+    generation: u64,
+    pose: Arc<Mesh>,
+    shape: Arc<Mesh>,
+    geometric: Option<Result<Geometric, String>>,
+}
+
+impl Pair {
+    fn result(&mut self, model: Option<&Transfer>, request: &Request) -> Result<Mesh, String> {
+        match request {
+            Request::Model(code) => model
+                .ok_or_else(|| "no model loaded".to_string())?
+                .decode(code, &self.shape),
+            Request::Geometric { blend } => self
+                .geometric
+                .get_or_insert_with(|| Geometric::new(self.pose.clone(), &self.shape))
+                .as_ref()
+                .map_err(Clone::clone)?
+                .blend(*blend),
         }
     }
 }
 
 fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl Fn()) {
     let mut transfer: Option<Transfer> = None;
-    let mut pair: Option<(u64, Arc<Mesh>, Arc<Mesh>)> = None;
+    let mut pair: Option<Pair> = None;
     while let Ok(first) = inbox.recv() {
         let mut pending = Pending::default();
         pending.add(first);
@@ -205,24 +275,27 @@ fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl
                 Err(e) => send(Reply::Model(Err(e))),
             }
         }
-        if let Some(new_pair) = pending.pair {
-            pair = Some(new_pair);
-        }
-        let (Some(t), Some((generation, pose, shape))) = (&transfer, &pair) else {
-            continue;
-        };
-        if reencode {
-            send(Reply::Codes {
-                generation: *generation,
-                codes: t.encode(pose, shape),
+        if let Some((generation, pose, shape)) = pending.pair {
+            pair = Some(Pair {
+                generation,
+                pose,
+                shape,
+                geometric: None,
             });
         }
-        if let Some((g, id, code)) = pending.decode
-            && g == *generation
+        let Some(pair) = &mut pair else { continue };
+        if let (Some(t), true) = (&transfer, reencode) {
+            send(Reply::Codes {
+                generation: pair.generation,
+                codes: t.encode(&pair.pose, &pair.shape),
+            });
+        }
+        if let Some((g, id, request)) = pending.result
+            && g == pair.generation
         {
             let start = Instant::now();
-            let result = t.decode(&code, shape).map(Arc::new);
-            send(Reply::Decoded {
+            let result = pair.result(transfer.as_ref(), &request).map(Arc::new);
+            send(Reply::Result {
                 generation: g,
                 id,
                 result,

@@ -1,5 +1,6 @@
 //! `iep-viewer [a.obj b.obj]`: the pose source, the shape source and the transferred mesh side
-//! by side, with live latent-code sliders. `--screenshot out.png` renders one frame offscreen
+//! by side, with the method selector (geometric where a and b share faces, or the model) and
+//! live pose sliders. `--screenshot out.png` renders one frame offscreen
 //! instead (no window; any wgpu adapter, software included).
 
 use std::path::{Path, PathBuf};
@@ -9,9 +10,9 @@ use clap::Parser;
 use iep_infer::Device;
 use iep_viewer::app::{Options, ViewerApp};
 use iep_viewer::camera::OrbitCamera;
-use iep_viewer::inference::Transfer;
+use iep_viewer::inference::{Geometric, Transfer};
 use iep_viewer::offscreen::Offscreen;
-use iep_viewer::scene::{ColourMap, Controls, Loaded, Role, Scene};
+use iep_viewer::scene::{ColourMap, Controls, Loaded, Method, Role, Scene};
 
 #[derive(Parser, Debug)]
 #[command(version, about)]
@@ -23,9 +24,14 @@ struct Cli {
     /// The TorchScript model; default: the bundled assets/model.pt when it exists.
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Show the meshes without any model.
+    /// Show the meshes without any model (the geometric method still works where a and b
+    /// share faces).
     #[arg(long, conflicts_with = "model")]
     no_model: bool,
+    /// geometric (a and b must share faces), model, or auto: geometric where they share
+    /// faces, the model otherwise.
+    #[arg(long, default_value = "auto", value_parser = parse_method)]
+    method: MethodChoice,
     /// Where inference runs: cpu, cuda, cuda:N or best.
     #[arg(long, default_value = "best")]
     device: Device,
@@ -35,7 +41,8 @@ struct Cli {
     /// With --screenshot: each view's size in pixels.
     #[arg(long, default_value = "400x600", value_parser = parse_size)]
     view_size: (u32, u32),
-    /// With --screenshot: the pose blend (0: b's own pose, 1: a's).
+    /// With --screenshot: the pose blend (0: b's own pose, 1: a's; the pose codes with the
+    /// model, the rotations with the geometric method).
     #[arg(long, default_value_t = 1.0)]
     blend: f32,
     /// With --screenshot: a view's colour map, VIEW=MAP with VIEW one of pose, shape, result
@@ -48,6 +55,18 @@ struct Cli {
     /// Open the window, save a PNG of the whole window once the result is shown, and close.
     #[arg(long, value_name = "PNG", conflicts_with = "screenshot")]
     window_screenshot: Option<PathBuf>,
+}
+
+/// `--method`: one method, or `None` for auto.
+type MethodChoice = Option<Method>;
+
+fn parse_method(s: &str) -> Result<MethodChoice, String> {
+    match s {
+        "geometric" => Ok(Some(Method::Geometric)),
+        "model" => Ok(Some(Method::Model)),
+        "auto" => Ok(None),
+        other => Err(format!("{other:?}: methods are geometric, model, auto")),
+    }
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -122,6 +141,7 @@ fn main() -> Result<()> {
         pose,
         shape,
         model,
+        method: cli.method,
         device: cli.device,
         window_screenshot: cli.window_screenshot,
     };
@@ -161,9 +181,21 @@ fn screenshot(
         shape: Loaded::read(shape).map_err(anyhow::Error::msg)?,
         result: None,
     };
-    match model {
-        Some(path) => {
-            let transfer = Transfer::load(path, cli.device).map_err(anyhow::Error::msg)?;
+    let method = cli.method.unwrap_or_else(|| scene.default_method());
+    // A model named on the command line is checked even where the geometric method makes the
+    // picture: a broken file is an error, not silently ignored.
+    let transfer = match (model, method == Method::Model || cli.model.is_some()) {
+        (Some(path), true) => Some(Transfer::load(path, cli.device).map_err(anyhow::Error::msg)?),
+        _ => None,
+    };
+    match (method, transfer) {
+        (Method::Geometric, _) => {
+            let geometric = Geometric::new(scene.pose.mesh.clone(), &scene.shape.mesh)
+                .map_err(|e| anyhow::anyhow!("the geometric method: {e}"))?;
+            let result = geometric.blend(cli.blend).map_err(anyhow::Error::msg)?;
+            scene.result = Some(result.into());
+        }
+        (Method::Model, Some(transfer)) => {
             let codes = transfer
                 .encode(&scene.pose.mesh, &scene.shape.mesh)
                 .map_err(anyhow::Error::msg)?;
@@ -177,7 +209,9 @@ fn screenshot(
                 .map_err(anyhow::Error::msg)?;
             scene.result = Some(result.into());
         }
-        None => eprintln!("no model (assets/model.pt is missing): the result view stays empty"),
+        (Method::Model, None) => {
+            eprintln!("no model (assets/model.pt is missing): the result view stays empty")
+        }
     }
     let mut maps = [ColourMap::Plain; 3];
     for (role, map) in &cli.maps {

@@ -100,10 +100,31 @@ impl Colouring {
     }
 }
 
+/// How the result is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// The transfer through vertex correspondence (iep-geom's ARAP): a and b must share faces;
+    /// no model needed.
+    Geometric,
+    /// The learned model (any two meshes).
+    Model,
+}
+
+impl Method {
+    /// The selector's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Geometric => "geometric (shared faces)",
+            Method::Model => "model",
+        }
+    }
+}
+
 /// The latent-code controls.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Controls {
-    /// 0: b's own pose code, 1: a's; [−0.5, 1.5] extrapolates.
+    /// 0: b's own pose, 1: a's; [−0.5, 1.5] extrapolates. With the model it blends the pose
+    /// codes, with the geometric method the per-vertex rotations.
     pub blend: f32,
     /// Steps along each principal direction of the pose codes, in standard deviations.
     pub pca: Vec<f32>,
@@ -201,6 +222,32 @@ impl Scene {
                 ),
                 |(lo, hi), (a, b)| (lo.min(a), hi.max(b)),
             )
+    }
+
+    /// Ok when a and b share their faces (one vertex order), so that the geometric method
+    /// applies; otherwise how they differ.
+    pub fn shared_faces(&self) -> Result<(), String> {
+        self.pose
+            .mesh
+            .same_topology(&self.shape.mesh)
+            .map_err(|e| e.to_string())
+    }
+
+    /// The geometric method where a and b share faces, the model otherwise.
+    ///
+    /// ```
+    /// use iep_viewer::scene::{Loaded, Method, Scene};
+    /// let sphere = std::sync::Arc::new(iep_geom::primitives::icosphere(1));
+    /// let loaded = Loaded { mesh: sphere, path: "sphere".into() };
+    /// let scene = Scene { pose: loaded.clone(), shape: loaded, result: None };
+    /// assert_eq!(scene.default_method(), Method::Geometric);
+    /// ```
+    pub fn default_method(&self) -> Method {
+        if self.shared_faces().is_ok() {
+            Method::Geometric
+        } else {
+            Method::Model
+        }
     }
 
     /// Exchanges a and b (identity swap); the old result no longer applies.

@@ -1,6 +1,6 @@
 //! The offscreen renderer on the pixels: each view holds a lit mesh, moving the pose slider
-//! changes the result view (and only it), colour maps colour, and `--screenshot` writes the
-//! same kind of picture.
+//! changes the result view (and only it), the geometric method shows b in a's pose, colour maps
+//! colour, and `--screenshot` writes the same kind of picture.
 
 mod common;
 
@@ -10,7 +10,7 @@ use std::sync::Arc;
 use common::{assert_lit_mesh, asset, changed_fraction, coverage, model};
 use iep_infer::Device;
 use iep_viewer::camera::OrbitCamera;
-use iep_viewer::inference::Transfer;
+use iep_viewer::inference::{Geometric, Transfer};
 use iep_viewer::offscreen::Offscreen;
 use iep_viewer::render::BACKGROUND;
 use iep_viewer::scene::{ColourMap, Controls, Loaded, Role, Scene};
@@ -67,6 +67,67 @@ fn three_lit_views_and_the_pose_slider_moves_only_the_result() {
     assert_eq!(changed_fraction(&view(first, 1), &view(second, 1)), 0.0);
     let moved = changed_fraction(&view(first, 2), &view(second, 2));
     assert!(moved > 0.01, "the result view barely changed: {moved}");
+}
+
+/// The pixels of a view that are mesh rather than background.
+fn silhouette(view: &RgbaImage) -> Vec<bool> {
+    view.pixels()
+        .map(|p| {
+            p.0[..3]
+                .iter()
+                .zip(BACKGROUND)
+                .any(|(a, b)| a.abs_diff(b) > 3)
+        })
+        .collect()
+}
+
+/// Intersection over union of two silhouettes.
+fn overlap(a: &[bool], b: &[bool]) -> f64 {
+    let both = a.iter().zip(b).filter(|(x, y)| **x && **y).count();
+    let either = a.iter().zip(b).filter(|(x, y)| **x || **y).count();
+    both as f64 / either.max(1) as f64
+}
+
+#[test]
+fn the_geometric_method_shows_b_in_the_pose_of_a_without_a_model() {
+    let mut scene = scene();
+    assert!(scene.shared_faces().is_ok());
+    let geometric = Geometric::new(scene.pose.mesh.clone(), &scene.shape.mesh).unwrap();
+    // At 1 it is the correspondence transfer itself.
+    let full = geometric.blend(1.0).unwrap();
+    let direct = iep_geom::correspondence_transfer(
+        &scene.pose.mesh,
+        &scene.shape.mesh,
+        &iep_geom::TransferOptions::default(),
+    )
+    .unwrap();
+    let gap = full
+        .positions()
+        .iter()
+        .zip(direct.positions())
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0f32, f32::max);
+    assert!(gap < 1e-5, "{gap}");
+
+    let mut offscreen = Offscreen::new(W, H).unwrap();
+    let mut render = |scene: &mut Scene, blend: f32| {
+        scene.result = Some(Arc::new(geometric.blend(blend).unwrap()));
+        let (min, max) = scene.bounds();
+        let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
+        offscreen.set_scene(scene, [ColourMap::Plain; 3]);
+        offscreen.render(&camera, false).unwrap()
+    };
+    let image = render(&mut scene, 1.0);
+    let [pose, shape, result] = [0, 1, 2].map(|i| silhouette(&view(&image, i)));
+    let (like_pose, like_shape) = (overlap(&result, &pose), overlap(&result, &shape));
+    // a kicks sideways, b stands: the result's outline is a's far more than b's.
+    assert!(
+        like_pose > 0.8 && like_pose > like_shape + 0.1,
+        "overlap with a {like_pose:.2}, with b {like_shape:.2}"
+    );
+    // At blend 0 the result is b as it is.
+    let image = render(&mut scene, 0.0);
+    assert!(changed_fraction(&view(&image, 1), &view(&image, 2)) < 0.002);
 }
 
 #[test]
@@ -131,6 +192,53 @@ fn the_screenshot_command_writes_three_lit_views() {
             &format!("view {i}"),
         );
     }
+}
+
+#[test]
+fn the_screenshot_command_needs_no_model_for_meshes_that_share_faces() {
+    let out = tempfile::tempdir().unwrap();
+    let png = out.path().join("views.png");
+    let run = Command::new(env!("CARGO_BIN_EXE_iep-viewer"))
+        .args([
+            "--screenshot",
+            png.to_str().unwrap(),
+            "--view-size",
+            "200x300",
+        ])
+        .arg("--no-model")
+        .args([asset("a.obj"), asset("b.obj")])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let image = image::open(&png).unwrap().to_rgba8();
+    assert_lit_mesh(
+        &coverage(&image, 2 * W, 3 * W, BACKGROUND),
+        "geometric result",
+    );
+    // Asked for the geometric method on meshes of two topologies, it says why not.
+    let other = out.path().join("sphere.obj");
+    iep_geom::save_mesh(&other, &iep_geom::primitives::icosphere(2)).unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_iep-viewer"))
+        .args([
+            "--screenshot",
+            png.to_str().unwrap(),
+            "--method",
+            "geometric",
+        ])
+        .arg(&other)
+        .arg(asset("b.obj"))
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("geometric") && err.contains("do not share"),
+        "{err}"
+    );
 }
 
 #[test]

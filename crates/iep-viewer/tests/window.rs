@@ -1,5 +1,6 @@
 //! A real window under Xvfb (Mesa's software Vulkan): the viewer starts, shows the three views
-//! with the fixture model's result, captures its own window and closes.
+//! with the result (the bundled model's, or the geometric method's with no model at all),
+//! captures its own window and closes.
 
 mod common;
 
@@ -9,7 +10,22 @@ use common::{assert_lit_mesh, asset, coverage, model};
 use iep_viewer::render::BACKGROUND;
 
 #[test]
-fn the_window_shows_three_lit_views() {
+fn the_window_shows_three_lit_views_with_the_model() {
+    three_lit_views(&[
+        "--method".as_ref(),
+        "model".as_ref(),
+        "--model".as_ref(),
+        model().as_os_str(),
+    ]);
+}
+
+#[test]
+fn the_window_shows_the_geometric_result_without_a_model() {
+    three_lit_views(&["--no-model".as_ref()]);
+}
+
+/// Runs the window with `args` on the bundled a and b and checks its three views.
+fn three_lit_views(args: &[&std::ffi::OsStr]) {
     let out = tempfile::tempdir().unwrap();
     let png = out.path().join("window.png");
     let runtime = out.path().join("xdg");
@@ -24,8 +40,7 @@ fn the_window_shows_three_lit_views() {
         .arg(env!("CARGO_BIN_EXE_iep-viewer"))
         .arg("--window-screenshot")
         .arg(&png)
-        .arg("--model")
-        .arg(model())
+        .args(args)
         .args([asset("a.obj"), asset("b.obj")])
         .env("XDG_RUNTIME_DIR", &runtime)
         .output()
