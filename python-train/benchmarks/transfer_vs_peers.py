@@ -28,8 +28,8 @@ for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "
 import argparse  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import igl  # noqa: E402
 import iep_geom  # noqa: E402
+import igl  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.sparse as sp  # noqa: E402
 from geodesic_vs_peers import median_ms  # noqa: E402
@@ -136,7 +136,7 @@ def main() -> None:
         ),
     ]
     print(f"\n{n:,} vertices, one thread, medians of {args.repeats} calls taking turns")
-    print(f"| work | iep_geom | peer | peer / iep_geom |\n|---|---|---|---|")
+    print("| work | iep_geom | peer | peer / iep_geom |\n|---|---|---|---|")
     for name, mine, peer in rows:
         a, b = median_ms(mine, peer, repeats=args.repeats)
         peer_name = "libigl" if "libigl" in name else "numpy/scipy"
