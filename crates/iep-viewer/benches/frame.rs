@@ -3,7 +3,9 @@
 //!
 //! - `frame`: drawing the three views (1200×600 pixels in all), waited for on the GPU;
 //! - `slider to result`: a new pose code decoded by the model, uploaded and drawn (the
-//!   window adds one thread hop and egui's own frame).
+//!   window adds one thread hop and egui's own frame);
+//! - `slider to result (geometric)`: a new rotation blend solved by the geometric transfer
+//!   (factored once for the pair), uploaded and drawn.
 //!
 //! `cargo bench -p iep-viewer --bench frame`
 
@@ -14,7 +16,7 @@ use std::sync::Arc;
 use criterion::{Criterion, criterion_group, criterion_main};
 use iep_infer::Device;
 use iep_viewer::camera::OrbitCamera;
-use iep_viewer::inference::Transfer;
+use iep_viewer::inference::{Geometric, Transfer};
 use iep_viewer::offscreen::Offscreen;
 use iep_viewer::scene::{ColourMap, Controls, Loaded, Role, Scene};
 
@@ -54,25 +56,35 @@ fn bench(c: &mut Criterion) {
             wait(o);
         })
     });
-    let mut blend = 0.0f32;
-    group.bench_function("slider to result", |b| {
-        b.iter(|| {
-            blend = if blend >= 1.0 { 0.0 } else { blend + 0.1 };
-            let controls = Controls {
-                blend,
-                ..Controls::reset(0)
-            };
-            let code = controls.code(&codes.pose, &codes.shape, &pca);
-            let result = transfer.decode(&code, &scene.shape.mesh).unwrap();
-            let o = &mut offscreen;
-            let colours = vec![iep_viewer::colormap::PLAIN; result.vertex_count()];
-            o.views
-                .set_mesh(&o.device, &o.queue, Role::Result, Some((&result, &colours)));
-            o.views
-                .draw(&o.renderer, &o.device, &o.queue, &camera, false);
-            wait(o);
-            black_box(result);
-        })
+    // One slider step: the next blend's result, uploaded and drawn.
+    let mut slider = |name: &str, result_of: &dyn Fn(f32) -> iep_geom::Mesh| {
+        let mut blend = 0.0f32;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                blend = if blend >= 1.0 { 0.0 } else { blend + 0.1 };
+                let result = result_of(blend);
+                let o = &mut offscreen;
+                let colours = vec![iep_viewer::colormap::PLAIN; result.vertex_count()];
+                o.views
+                    .set_mesh(&o.device, &o.queue, Role::Result, Some((&result, &colours)));
+                o.views
+                    .draw(&o.renderer, &o.device, &o.queue, &camera, false);
+                wait(o);
+                black_box(result);
+            })
+        });
+    };
+    slider("slider to result", &|blend| {
+        let controls = Controls {
+            blend,
+            ..Controls::reset(0)
+        };
+        let code = controls.code(&codes.pose, &codes.shape, &pca);
+        transfer.decode(&code, &scene.shape.mesh).unwrap()
+    });
+    let geometric = Geometric::new(scene.pose.mesh.clone(), &scene.shape.mesh).unwrap();
+    slider("slider to result (geometric)", &|blend| {
+        geometric.blend(blend).unwrap()
     });
     group.finish();
 }

@@ -88,7 +88,7 @@ pub struct ViewerApp {
     shown_id: u64,
     sent: Vec<(u64, Instant)>,
     latency: Option<Duration>,
-    model_time: Option<Duration>,
+    transfer_time: Option<Duration>,
     draw_time: Option<Duration>,
     worker: Worker,
     gpu: Gpu,
@@ -167,7 +167,7 @@ impl ViewerApp {
             shown_id: 0,
             sent: Vec::new(),
             latency: None,
-            model_time: None,
+            transfer_time: None,
             draw_time: None,
             worker,
             gpu: Gpu {
@@ -315,7 +315,7 @@ impl ViewerApp {
                 } if generation == self.generation && id > self.shown_id => match result {
                     Ok(mesh) => {
                         self.shown_id = id;
-                        self.model_time = Some(elapsed);
+                        self.transfer_time = Some(elapsed);
                         if let Some(pos) = self.sent.iter().position(|(i, _)| *i == id) {
                             self.latency = Some(self.sent[pos].1.elapsed());
                             self.sent.drain(..=pos);
@@ -645,7 +645,7 @@ impl ViewerApp {
         ui.small(self.timings(ui.ctx()));
     }
 
-    /// The last frame's time, our views' draw, the model's decode and the slider-to-result
+    /// The last frame's time, our views' draw, the transfer (model or solver) and the slider-to-result
     /// latency.
     fn timings(&self, ctx: &egui::Context) -> String {
         let ms = |d: Option<Duration>| {
@@ -654,10 +654,10 @@ impl ViewerApp {
             })
         };
         format!(
-            "frame {:.1} ms · views {} · model {} · slider to result {}",
+            "frame {:.1} ms · views {} · transfer {} · slider to result {}",
             ctx.input(|i| i.unstable_dt) * 1e3,
             ms(self.draw_time),
-            ms(self.model_time),
+            ms(self.transfer_time),
             ms(self.latency)
         )
     }

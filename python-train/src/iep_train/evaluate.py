@@ -158,7 +158,10 @@ def evaluate(
             figures, results[name] = measure(transfer, dataset, triples)
             report["models"][name]["splits"][split] = figures
         if split == SPLITS[0]:
-            for p, (i, j, k) in enumerate(triples[:picture_pairs]):
+            # Pairs spread over the (sorted) triples, so that the pose sources differ.
+            shown = np.unique(np.linspace(0, len(triples) - 1, picture_pairs).astype(int))
+            for p in shown:
+                i, j, k = triples[p]
                 picture += [
                     (dataset.vertices(i), dataset.faces, "pose source"),
                     (dataset.vertices(j), dataset.faces, "shape source"),
