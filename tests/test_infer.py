@@ -64,6 +64,7 @@ def test_iep_transfer_agrees_with_python(fixtures: Path, small_shape: Path, tmp_
             "transfer",
             "--method",
             "model",
+            "--no-refine",
             "--model",
             str(model),
             "--device",
@@ -83,6 +84,29 @@ def test_iep_transfer_agrees_with_python(fixtures: Path, small_shape: Path, tmp_
         np.testing.assert_allclose(got, python_transfer(model, pose, shape), rtol=0, atol=1e-5)
 
 
+def test_iep_refines_the_models_result_by_default(
+    fixtures: Path, small_shape: Path, tmp_path: Path
+) -> None:
+    """Without --no-refine the model's result is refined: the correspondence transfer of the
+    raw result onto the shape source, for shapes of either topology."""
+    model = fixtures / "model.pt"
+    pose_path = REPO / "assets" / "a.obj"
+    pose, _ = iep_geom.load_mesh(pose_path)
+    for shape_path in [small_shape, REPO / "assets" / "b.obj"]:
+        out = tmp_path / f"refined_{shape_path.stem}.obj"
+        args = ["transfer", "--method", "model", "--model", str(model), "--device", "cpu"]
+        run = iep(*args, "--pose", str(pose_path), "--shape", str(shape_path), "--out", str(out))
+        assert run.returncode == 0, run.stderr
+        shape, faces = iep_geom.load_mesh(shape_path)
+        raw = python_transfer(model, pose, shape)
+        expected = iep_geom.correspondence_transfer(raw, shape, faces)
+        got, _ = iep_geom.load_mesh(out)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-4)
+        # Refining restores the shape source's edges.
+        edge = iep_geom.edge_length_error
+        assert edge(got, shape, faces) < edge(raw, shape, faces)
+
+
 def test_iep_transfer_over_a_folder_interpolate_and_swap(
     fixtures: Path, small_shape: Path, tmp_path: Path
 ) -> None:
@@ -95,6 +119,7 @@ def test_iep_transfer_over_a_folder_interpolate_and_swap(
         "transfer",
         "--model",
         model,
+        "--no-refine",
         "--pose",
         str(poses),
         "--shape",

@@ -13,7 +13,16 @@ import pytest
 
 from iep_train.data.loaders import SyntheticBodies
 from iep_train.data.synth import SynthConfig, generate
-from iep_train.evaluate import COPIED, GEOMETRIC, SPLITS, UNCHANGED, evaluate, pairs, table
+from iep_train.evaluate import (
+    COPIED,
+    GEOMETRIC,
+    SPLITS,
+    UNCHANGED,
+    evaluate,
+    model_rows,
+    pairs,
+    table,
+)
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +78,37 @@ def test_an_oracle_scores_zero_and_the_baseline_what_iep_geom_says(
     got = report["models"][UNCHANGED]["splits"][SPLITS[0]]["disentanglement_error"]
     assert got == pytest.approx(expected, rel=1e-9)
     assert "oracle" in table(report)
+    # Refining the ground truth (already b's body in a's pose) moves it by the refinement's own
+    # floor: the geometric transfer's error, about 2 cm (pose-dependent bulges are no rotation).
+    for split in SPLITS:
+        again = report["models"]["oracle, refined"]["splits"][split]
+        assert 0 < again["disentanglement_error"] < 0.03
+
+
+def test_model_rows_are_raw_refined_and_from_a_shuffled_half(test_set: Path) -> None:
+    seen: list[np.ndarray] = []
+
+    def recording(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
+        seen.append(pose)
+        return shape
+
+    rows = model_rows({"m": (recording, {})}, half=True, seed=0)
+    assert list(rows) == [
+        "m",
+        "m, refined",
+        "m, pose: shuffled half",
+        "m, pose: shuffled half, refined",
+    ]
+    ds = SyntheticBodies(test_set, SPLITS[0], labels=False)
+    pose, shape, faces = ds.vertices(0), ds.vertices(1), ds.faces
+    half, _ = rows["m, pose: shuffled half"]
+    assert half(pose, shape, faces) is shape
+    given = seen[-1]
+    assert len(given) == len(pose) // 2
+    assert {tuple(v) for v in given} <= {tuple(v) for v in pose}
+    assert not np.array_equal(given, pose[: len(given)])
+    refined_half, _ = rows["m, pose: shuffled half, refined"]
+    np.testing.assert_allclose(refined_half(pose, shape, faces), shape, atol=1e-5)
 
 
 def test_a_file_that_is_no_model_is_named(test_set: Path, tmp_path: Path) -> None:

@@ -86,6 +86,10 @@ def test_stages_switch_the_losses_on_and_ablations_off(synth_set: Path, tmp_path
     ablated = replace(TINY, use_dlap=False, use_geodesic=False)
     plain = base | {"gan_transfer"}
     assert keys_by_stage(ablated) == [base, plain, plain]
+    # The teacher is on from the start; without the GAN no discriminator is trained.
+    taught = replace(TINY, teacher=True, use_gan=False)
+    first = {"rec", "teacher"}
+    assert keys_by_stage(taught) == [first, first, first | {"intrinsic"}]
     assert TINY.stage(0) == 1 and TINY.stage(2) == 2 and TINY.stage(4) == 3
 
 
@@ -100,6 +104,41 @@ def test_random_seeds_ablation_changes_the_geodesic_patches(
     trainer.config = replace(TINY, adaptive_seeds=False)
     random = float(trainer.intrinsic(swap, shape))
     assert adaptive > 0 and random > 0 and adaptive != random
+
+
+def test_the_teacher_targets_are_the_correspondence_transfer_and_codes_see_shuffled_subsets(
+    synth_set: Path, tmp_path: Path
+) -> None:
+    trainer = Trainer(replace(TINY, teacher=True), synth_set, tmp_path, Distributed())
+    pose, shape, _ = trainer.batches.draw()
+    faces = trainer.batches.faces
+    targets = trainer.teacher_targets(pose, shape)
+    for a, b, t in zip(pose.numpy(), shape.numpy(), targets.numpy(), strict=True):
+        expected = iep_geom.correspondence_transfer(a, b, faces)
+        centre = (expected.min(axis=0) + expected.max(axis=0)) / 2
+        np.testing.assert_allclose(t, expected - centre, atol=1e-6)
+        # A target keeps b's edges better than the pose source does.
+        edge = iep_geom.edge_length_error
+        assert edge(t, b, faces) < edge(a, b, faces)
+    subsets = [trainer.batches.shuffled_subset(pose) for _ in range(4)]
+    n = pose.shape[1]
+    assert all(n // 2 <= s.shape[1] <= n for s in subsets)
+    assert len({s.shape[1] for s in subsets}) > 1  # the size varies
+    # Each subset's points are pose points, not in their original order.
+    first = subsets[0][0]
+    rows = {tuple(v) for v in pose[0].numpy().round(6)}
+    assert all(tuple(v) in rows for v in first.numpy().round(6))
+    assert not torch.equal(first, pose[0, : first.shape[0]])
+
+
+def test_the_teacher_moves_the_swap_towards_its_targets(synth_set: Path, tmp_path: Path) -> None:
+    config = replace(TINY, stages=(40, 0, 0), lr=1e-3, teacher=True, use_gan=False)
+    trainer = Trainer(config, synth_set, tmp_path, Distributed())
+    taught = []
+    for _ in range(40):
+        taught.append(trainer.step()["teacher"])
+        trainer.iteration += 1
+    assert np.mean(taught[-5:]) < 0.5 * np.mean(taught[:5]), taught
 
 
 def test_thirty_iterations_lower_the_reconstruction_loss(synth_set: Path, tmp_path: Path) -> None:

@@ -33,6 +33,9 @@ pub struct Options {
     pub model: Option<PathBuf>,
     /// The method asked for; `None`: geometric where a and b share faces, the model otherwise.
     pub method: Option<Method>,
+    /// Refine the model's results by the geometric transfer onto b (b's edges, the result's
+    /// pose).
+    pub refine: bool,
     /// Where inference runs.
     pub device: Device,
     /// Save a screenshot of the whole window here once the result is shown, then close.
@@ -81,6 +84,8 @@ pub struct ViewerApp {
     method: Method,
     /// The method the user asked for, kept across pairs (`None`: the pair's default).
     preferred: Option<Method>,
+    /// Refine the model's results by the geometric transfer onto b.
+    refine: bool,
     model: ModelState,
     codes: Option<Codes>,
     generation: u64,
@@ -160,6 +165,7 @@ impl ViewerApp {
             controls: Controls::reset(0),
             method: Method::Model,
             preferred: options.method,
+            refine: options.refine,
             model,
             codes: None,
             generation: 0,
@@ -225,10 +231,12 @@ impl ViewerApp {
                 else {
                     return;
                 };
-                Request::Model(
-                    self.controls
+                Request::Model {
+                    code: self
+                        .controls
                         .code(&codes.pose, &codes.shape, &metadata.pose_pca),
-                )
+                    refine: self.refine,
+                }
             }
         };
         self.next_id += 1;
@@ -523,7 +531,18 @@ impl ViewerApp {
                     shared.as_ref().err().map_or("", String::as_str)
                 ));
         });
-        ui.radio_value(&mut chosen, Method::Model, Method::Model.name());
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut chosen, Method::Model, Method::Model.name());
+            let refine = ui
+                .add_enabled(
+                    chosen == Method::Model,
+                    egui::Checkbox::new(&mut self.refine, "refine"),
+                )
+                .on_hover_text("restore b's body: b's own edges, turned as the model's result is");
+            if refine.changed() {
+                self.request_result();
+            }
+        });
         if chosen != self.method {
             self.choose_method(chosen);
         }

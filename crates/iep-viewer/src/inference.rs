@@ -3,8 +3,8 @@
 //! stale work.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
+use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -12,43 +12,61 @@ use iep_geom::glam::DMat3;
 use iep_geom::{Mesh, ShapeTransfer, TransferOptions};
 use iep_infer::{Device, Metadata, Model, PoseCode};
 
-/// The geometric transfer of one pair that shares faces: the shape source's system factored
-/// and the per-vertex rotations to the pose source computed once, so that the blend slider
-/// costs one solve.
+/// The geometric side of one pair: b's system factored once, for the geometric method (a's
+/// rotations computed the first time a blend is asked for; a and b must share faces) and for
+/// refining the model's results (any pair: a result always has b's faces).
 pub struct Geometric {
     pose: Arc<Mesh>,
     transfer: ShapeTransfer,
-    rotations: Vec<DMat3>,
+    rotations: OnceLock<Result<Vec<DMat3>, String>>,
 }
 
 impl Geometric {
-    /// Prepares the transfer of `pose` onto `shape`; an error (as text) when they do not share
-    /// faces.
+    /// Factors `shape`'s system for the pair (`pose`, `shape`).
     pub fn new(pose: Arc<Mesh>, shape: &Mesh) -> Result<Geometric, String> {
         let transfer =
             ShapeTransfer::new(shape, TransferOptions::default()).map_err(|e| e.to_string())?;
-        let rotations = transfer.rotations(&pose).map_err(|e| e.to_string())?;
         Ok(Geometric {
             pose,
             transfer,
-            rotations,
+            rotations: OnceLock::new(),
         })
     }
 
     /// The shape source with its rotations blended from none (0) to the pose source's (1);
-    /// outside [0, 1] extrapolates.
+    /// outside [0, 1] extrapolates. An error when a and b do not share faces.
     pub fn blend(&self, blend: f32) -> Result<Mesh, String> {
+        let rotations = self
+            .rotations
+            .get_or_init(|| {
+                self.transfer
+                    .rotations(&self.pose)
+                    .map_err(|e| e.to_string())
+            })
+            .as_ref()
+            .map_err(|e| format!("the geometric method: {e}"))?;
         self.transfer
-            .solve_blend(&self.pose, &self.rotations, f64::from(blend))
+            .solve_blend(&self.pose, rotations, f64::from(blend))
             .map_err(|e| e.to_string())
+    }
+
+    /// A model's result (b's faces) refined: b's own edges, turned as the result's one-rings
+    /// are turned from b's, so that b's body is restored and the result's pose kept.
+    pub fn refine(&self, result: &Mesh) -> Result<Mesh, String> {
+        self.transfer.transfer(result).map_err(|e| e.to_string())
     }
 }
 
 /// What the result view asks for.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Request {
-    /// The model's decode of this pose code onto b.
-    Model(PoseCode),
+    /// The model's decode of this pose code onto b, refined by the geometric transfer or raw.
+    Model {
+        /// The pose code.
+        code: PoseCode,
+        /// Whether to refine the decoded mesh (b's edges, the result's pose).
+        refine: bool,
+    },
     /// The geometric transfer with this rotation blend.
     Geometric {
         /// 0: b as it is, 1: b in a's pose.
@@ -224,7 +242,7 @@ impl Pending {
     }
 }
 
-/// The worker's pair: its generation, a, b, and its geometric transfer once asked for.
+/// The worker's pair: its generation, a, b, and its geometric side once asked for.
 struct Pair {
     generation: u64,
     pose: Arc<Mesh>,
@@ -233,17 +251,26 @@ struct Pair {
 }
 
 impl Pair {
+    fn geometric(&mut self) -> Result<&Geometric, String> {
+        self.geometric
+            .get_or_insert_with(|| Geometric::new(self.pose.clone(), &self.shape))
+            .as_ref()
+            .map_err(Clone::clone)
+    }
+
     fn result(&mut self, model: Option<&Transfer>, request: &Request) -> Result<Mesh, String> {
         match request {
-            Request::Model(code) => model
-                .ok_or_else(|| "no model loaded".to_string())?
-                .decode(code, &self.shape),
-            Request::Geometric { blend } => self
-                .geometric
-                .get_or_insert_with(|| Geometric::new(self.pose.clone(), &self.shape))
-                .as_ref()
-                .map_err(Clone::clone)?
-                .blend(*blend),
+            Request::Model { code, refine } => {
+                let raw = model
+                    .ok_or_else(|| "no model loaded".to_string())?
+                    .decode(code, &self.shape)?;
+                if *refine {
+                    self.geometric()?.refine(&raw)
+                } else {
+                    Ok(raw)
+                }
+            }
+            Request::Geometric { blend } => self.geometric()?.blend(*blend),
         }
     }
 }

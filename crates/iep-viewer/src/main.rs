@@ -32,6 +32,9 @@ struct Cli {
     /// faces, the model otherwise.
     #[arg(long, default_value = "auto", value_parser = parse_method)]
     method: MethodChoice,
+    /// Show the model's raw results, not refined by the geometric transfer onto b.
+    #[arg(long)]
+    no_refine: bool,
     /// Where inference runs: cpu, cuda, cuda:N or best.
     #[arg(long, default_value = "best")]
     device: Device,
@@ -142,6 +145,7 @@ fn main() -> Result<()> {
         shape,
         model,
         method: cli.method,
+        refine: !cli.no_refine,
         device: cli.device,
         window_screenshot: cli.window_screenshot,
     };
@@ -182,6 +186,8 @@ fn screenshot(
         result: None,
     };
     let method = cli.method.unwrap_or_else(|| scene.default_method());
+    let geometric =
+        || Geometric::new(scene.pose.mesh.clone(), &scene.shape.mesh).map_err(anyhow::Error::msg);
     // A model named on the command line is checked even where the geometric method makes the
     // picture: a broken file is an error, not silently ignored.
     let transfer = match (model, method == Method::Model || cli.model.is_some()) {
@@ -190,9 +196,7 @@ fn screenshot(
     };
     match (method, transfer) {
         (Method::Geometric, _) => {
-            let geometric = Geometric::new(scene.pose.mesh.clone(), &scene.shape.mesh)
-                .map_err(|e| anyhow::anyhow!("the geometric method: {e}"))?;
-            let result = geometric.blend(cli.blend).map_err(anyhow::Error::msg)?;
+            let result = geometric()?.blend(cli.blend).map_err(anyhow::Error::msg)?;
             scene.result = Some(result.into());
         }
         (Method::Model, Some(transfer)) => {
@@ -204,9 +208,12 @@ fn screenshot(
                 ..Controls::reset(0)
             };
             let code = controls.code(&codes.pose, &codes.shape, &transfer.metadata().pose_pca);
-            let result = transfer
+            let mut result = transfer
                 .decode(&code, &scene.shape.mesh)
                 .map_err(anyhow::Error::msg)?;
+            if !cli.no_refine {
+                result = geometric()?.refine(&result).map_err(anyhow::Error::msg)?;
+            }
             scene.result = Some(result.into());
         }
         (Method::Model, None) => {

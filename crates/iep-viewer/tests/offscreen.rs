@@ -131,6 +131,25 @@ fn the_geometric_method_shows_b_in_the_pose_of_a_without_a_model() {
 }
 
 #[test]
+fn refining_the_models_result_restores_the_body_of_b() {
+    let scene = scene();
+    let transfer = Transfer::load(&model(), Device::Cpu).unwrap();
+    let codes = transfer
+        .encode(&scene.pose.mesh, &scene.shape.mesh)
+        .unwrap();
+    let raw = transfer.decode(&codes.pose, &scene.shape.mesh).unwrap();
+    let geometric = Geometric::new(scene.pose.mesh.clone(), &scene.shape.mesh).unwrap();
+    let refined = geometric.refine(&raw).unwrap();
+    let edges = |m: &iep_geom::Mesh| iep_geom::edge_length_error(m, &scene.shape.mesh).unwrap();
+    assert!(
+        edges(&refined) < 0.5 * edges(&raw),
+        "edge-length error {} raw, {} refined",
+        edges(&raw),
+        edges(&refined)
+    );
+}
+
+#[test]
 fn colour_maps_change_the_colours_not_the_coverage() {
     let scene = scene();
     let mut offscreen = Offscreen::new(W, H).unwrap();

@@ -12,9 +12,12 @@ truth (identity: the intrinsic shape) and the geodesic distortion of the result 
 shape source (``iep_geom``). Rows: the two trivial answers ("shape unchanged" and "pose source
 copied", centred on the shape source), the geometric transfer through vertex correspondence
 (``iep_geom.correspondence_transfer``, no model), the model and any ``--reference`` models (a
-supervised reference is labelled so by its own metadata). Writes ``report.json`` and
-``report.png`` (pose source | shape source | results | ground truth). Ground truth is read
-here, and only here.
+supervised reference is labelled so by its own metadata), each raw and refined (its result
+carried back onto the shape source's own edges by the correspondence transfer, as ``iep`` and
+the viewer do by default), and with ``--shuffled-half`` also from a pose source given as a
+random half of its vertices in a random order (no correspondence left to lean on). Writes
+``report.json`` and ``report.png`` (pose source | shape source | results | ground truth).
+Ground truth is read here, and only here.
 """
 
 from __future__ import annotations
@@ -59,6 +62,44 @@ BASELINES: dict[str, tuple[Transfer, dict]] = {
         {"baseline": True},
     ),
 }
+
+
+def refined(transfer: Transfer) -> Transfer:
+    """``transfer`` with its result refined: the correspondence transfer with the result as the
+    pose source and the shape source as the shape (the result has the shape source's faces)."""
+
+    def run(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
+        raw = np.ascontiguousarray(transfer(pose, shape, faces), dtype=np.float32)
+        return iep_geom.correspondence_transfer(raw, shape, faces)
+
+    return run
+
+
+def shuffled_half(transfer: Transfer, seed: int) -> Transfer:
+    """``transfer`` given a random half of the pose source's vertices in a random order."""
+    rng = np.random.default_rng(seed)
+
+    def run(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
+        keep = rng.permutation(len(pose))[: len(pose) // 2]
+        return transfer(np.ascontiguousarray(pose[keep]), shape, faces)
+
+    return run
+
+
+def model_rows(
+    models: dict[str, tuple[Transfer, dict]], half: bool, seed: int
+) -> dict[str, tuple[Transfer, dict]]:
+    """Each model's rows: raw and refined, and the same from a shuffled half of the pose
+    source where ``half``."""
+    rows: dict[str, tuple[Transfer, dict]] = {}
+    for name, (transfer, metadata) in models.items():
+        inputs = {"": transfer}
+        if half:
+            inputs[", pose: shuffled half"] = shuffled_half(transfer, seed)
+        for suffix, given in inputs.items():
+            rows[name + suffix] = (given, metadata)
+            rows[f"{name}{suffix}, refined"] = (refined(given), metadata)
+    return rows
 
 
 def pairs(dataset: SyntheticBodies, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -131,12 +172,14 @@ def evaluate(
     pair_count: int = 64,
     seed: int = 0,
     picture_pairs: int = 4,
+    half: bool = False,
 ) -> dict:
     """Measures the baselines (both trivial answers and the geometric transfer) and every model
     on every test split; writes ``report.json`` and ``report.png`` into ``out``. Returns the
-    report."""
+    report. Each model is measured raw and refined (and from a shuffled half of the pose
+    source where ``half``)."""
     out.mkdir(parents=True, exist_ok=True)
-    rows = BASELINES | models
+    rows = BASELINES | model_rows(models, half, seed)
     report: dict = {"data": str(data), "pairs_per_split": pair_count, "seed": seed, "models": {}}
     for name, (_, metadata) in rows.items():
         training = metadata.get("training", {})
@@ -217,6 +260,11 @@ def main() -> None:
     parser.add_argument("--name", default="ours", help="the model's row name")
     parser.add_argument("--pairs", type=int, default=64, help="pairs per split")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--shuffled-half",
+        action="store_true",
+        help="also measure each model from a random half of the pose source's vertices",
+    )
     parser.add_argument("--out", type=Path, required=True, help="folder for report.json/.png")
     args = parser.parse_args()
     try:
@@ -226,7 +274,9 @@ def main() -> None:
             if not sep or not name or not path:
                 parser.error(f"--reference {item!r}: expected NAME=MODEL")
             models[name] = load_model(Path(path))
-        report = evaluate(models, args.data, args.out, args.pairs, args.seed)
+        report = evaluate(
+            models, args.data, args.out, args.pairs, args.seed, half=args.shuffled_half
+        )
     except (ValueError, OSError) as e:
         raise SystemExit(f"error: {e}") from e
     print(table(report))

@@ -11,6 +11,12 @@ training data are read with ``labels=False``; the ground-truth file is never ope
 ``--supervised`` switch trains the NPT-style reference instead (``‖G(E(x¹), x²) − y‖²`` against
 the ground-truth pair ``y``), the one path that reads labels; its runs say so in their config.
 
+``--teacher`` adds the geometric teacher, which needs no labels either: training meshes share
+one topology, so the correspondence transfer ``T(x¹, x²)`` (``iep_geom``) of each random pair
+is a pseudo-target, ``‖G(E(x¹′), x²) − T(x¹, x²)‖²``, with ``x¹′`` the pose source's vertices
+in a random order and a random subset of them (half to all), so that the pose code never
+leans on the vertex order. ``--no-gan`` drops both discriminators and their terms.
+
 A run folder holds ``config.json`` (the full config, copied at the start), ``checkpoint.pt``
 (written atomically every ``checkpoint_every`` iterations, at the end and on Ctrl-C or
 SIGTERM: every network, optimiser, EMA and RNG state, so ``--resume`` continues exactly) and
@@ -31,6 +37,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from functools import partial
 from pathlib import Path
 
+import iep_geom
 import numpy as np
 import torch
 import torch.distributed as dist
@@ -62,6 +69,7 @@ class LossWeights:
     gan_transfer: float = 0.01
     extrinsic: float = 0.1
     intrinsic: float = 1.0
+    teacher: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -93,6 +101,11 @@ class TrainConfig:
     use_dlap: bool = True
     use_geodesic: bool = True
     adaptive_seeds: bool = True
+    #: The discriminators D and D_Lap and their GAN terms.
+    use_gan: bool = True
+    #: The geometric teacher: the correspondence transfer of each pair as a pseudo-target, and
+    #: pose codes from shuffled subsets of the pose source's vertices (needs no labels).
+    teacher: bool = False
     #: The supervised NPT-style reference (reads ground-truth labels; not IEP-GAN).
     supervised: bool = False
     checkpoint_every: int = 500
@@ -274,6 +287,12 @@ class Batches:
         while True:
             yield self.draw()
 
+    def shuffled_subset(self, pose: Tensor) -> Tensor:
+        """The pose sources' vertices in one random order, a random half to all of them."""
+        n = pose.shape[1]
+        keep = int(self.rng.integers(n // 2, n + 1))
+        return pose[:, torch.from_numpy(self.rng.permutation(n)[:keep]).to(pose.device)]
+
     def draw(self) -> tuple[Tensor, Tensor, Tensor | None]:
         """Pose sources, shape sources and (supervised only) ground truth ``[B, N, 3]``."""
         n = len(self.meshes)
@@ -381,7 +400,7 @@ class Trainer:
     def unsupervised_step(self, pose: Tensor, shape: Tensor) -> dict[str, float]:
         stage = self.config.stage(self.iteration)
         sample = None
-        if stage >= 2 and self.config.use_dlap:
+        if stage >= 2 and self.config.use_dlap and self.config.use_gan:
             c = self.config
             sample = losses.draw_extrinsic(
                 self.batches.meshes_raw[0],
@@ -397,7 +416,8 @@ class Trainer:
             with torch.no_grad():
                 refs = losses.reference_patches(pose, self.operator, sample)
         step = Step(pose, shape, stage, sample, refs)
-        return self.discriminator_step(step) | self.generator_step(step)
+        logs = self.discriminator_step(step) if self.config.use_gan else {}
+        return logs | self.generator_step(step)
 
     def discriminator_step(self, step: Step) -> dict[str, float]:
         n, c = self.nets, self.config
@@ -434,15 +454,17 @@ class Trainer:
     def generator_step(self, step: Step) -> dict[str, float]:
         n, c, w = self.nets, self.config, self.config.weights
         pose, shape, stage, sample, refs = step.pose, step.shape, step.stage, step.sample, step.refs
-        code = n.encoder(pose)
+        code = n.encoder(self.batches.shuffled_subset(pose) if c.teacher else pose)
         rec = n.generator(code, pose)
-        terms = {
-            "rec": losses.reconstruction_loss(rec, pose),
-            "gan_rec": losses.generator_gan_loss(n.discriminator(rec)),
-        }
+        terms = {"rec": losses.reconstruction_loss(rec, pose)}
+        if c.use_gan:
+            terms["gan_rec"] = losses.generator_gan_loss(n.discriminator(rec))
+        swap = n.generator(code, shape) if stage >= 2 or c.teacher else None
+        if c.teacher:
+            terms["teacher"] = losses.reconstruction_loss(swap, self.teacher_targets(pose, shape))
         if stage >= 2:
-            swap = n.generator(code, shape)
-            terms["gan_transfer"] = losses.generator_gan_loss(n.discriminator(swap))
+            if c.use_gan:
+                terms["gan_transfer"] = losses.generator_gan_loss(n.discriminator(swap))
             if sample is not None:
                 terms["extrinsic"] = losses.extrinsic_generator_loss(
                     n.dlap, swap, refs, self.operator, sample
@@ -452,6 +474,16 @@ class Trainer:
         loss = sum(getattr(w, k) * v for k, v in terms.items())
         self._generator_update(loss)
         return {k: v.item() for k, v in terms.items()}
+
+    def teacher_targets(self, pose: Tensor, shape: Tensor) -> Tensor:
+        """The correspondence transfer of each pair, centred on its bounding box (the frame G
+        answers in)."""
+        faces = self.batches.faces
+        targets = []
+        for a, b in zip(pose.cpu().numpy(), shape.cpu().numpy(), strict=True):
+            t = iep_geom.correspondence_transfer(a, b, faces)
+            targets.append(t - (t.min(axis=0) + t.max(axis=0)) / 2)
+        return torch.from_numpy(np.stack(targets)).to(pose.device)
 
     def intrinsic(self, swap: Tensor, shape: Tensor) -> Tensor:
         """The regional geodesic loss of each swapped mesh against its shape source, on patches
@@ -591,6 +623,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         action="store_true",
         help="train the supervised NPT-style reference (reads ground truth)",
     )
+    parser.add_argument(
+        "--teacher",
+        action="store_true",
+        help="the geometric teacher: the correspondence transfer of each pair as its target",
+    )
+    parser.add_argument("--no-gan", action="store_true", help="without D, D_Lap and GAN terms")
     parser.add_argument("--no-dlap", action="store_true", help="ablation: without D_Lap")
     parser.add_argument("--no-geodesic", action="store_true", help="ablation: no intrinsic loss")
     parser.add_argument(
@@ -619,6 +657,8 @@ def configure(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path]:
             "seed": args.seed,
             "supervised": args.supervised or None,
             "use_dlap": False if args.no_dlap else None,
+            "use_gan": False if args.no_gan else None,
+            "teacher": args.teacher or None,
             "use_geodesic": False if args.no_geodesic else None,
             "adaptive_seeds": False if args.random_seeds else None,
         }

@@ -74,6 +74,10 @@ enum Command {
         /// shared, the model otherwise.
         #[arg(long, value_enum, default_value_t = Method::Auto)]
         method: Method,
+        /// Keep the model's raw result: by default it is refined by the geometric transfer onto
+        /// the shape source (its own edges, the result's pose).
+        #[arg(long)]
+        no_refine: bool,
         /// The pose source, or a folder of pose sources.
         #[arg(long)]
         pose: PathBuf,
@@ -123,10 +127,11 @@ fn main() -> Result<()> {
         Command::Transfer {
             model,
             method,
+            no_refine,
             pose,
             shape,
             out,
-        } => transfer(&model, method, &pose, &shape, &out),
+        } => transfer(&model, method, !no_refine, &pose, &shape, &out),
         Command::Interpolate {
             model,
             from,
@@ -187,9 +192,11 @@ fn progress(len: usize) -> ProgressBar {
 }
 
 /// One shape source and the means to put poses on it: the geometric transfer, factored once
-/// for the shape, and the model, loaded the first time a pose needs it.
+/// for the shape (it also refines the model's results), and the model, loaded the first time a
+/// pose needs it.
 struct Transferer<'a> {
     method: Method,
+    refine: bool,
     shape: Mesh,
     geometric: Option<ShapeTransfer>,
     model_args: &'a ModelArgs,
@@ -197,9 +204,10 @@ struct Transferer<'a> {
 }
 
 impl<'a> Transferer<'a> {
-    fn new(method: Method, shape: Mesh, model_args: &'a ModelArgs) -> Self {
+    fn new(method: Method, refine: bool, shape: Mesh, model_args: &'a ModelArgs) -> Self {
         Self {
             method,
+            refine,
             shape,
             geometric: None,
             model_args,
@@ -210,14 +218,7 @@ impl<'a> Transferer<'a> {
     fn transfer(&mut self, pose: &Mesh, pose_path: &Path) -> Result<Mesh> {
         let shared = self.shape.same_topology(pose);
         match (self.method, shared) {
-            (Method::Geometric | Method::Auto, Ok(())) => {
-                if self.geometric.is_none() {
-                    self.geometric =
-                        Some(ShapeTransfer::new(&self.shape, TransferOptions::default())?);
-                }
-                let geometric = self.geometric.as_ref().expect("just built");
-                Ok(geometric.transfer(pose)?)
-            }
+            (Method::Geometric | Method::Auto, Ok(())) => Ok(self.geometric()?.transfer(pose)?),
             (Method::Geometric, Err(why)) => bail!(
                 "{}: the geometric method needs a pose source with the shape source's faces \
                  ({why}); use --method model or auto",
@@ -234,20 +235,34 @@ impl<'a> Transferer<'a> {
                     self.model = Some(model?);
                 }
                 let model = self.model.as_ref().expect("just loaded");
-                Ok(model.transfer(pose, &self.shape)?)
+                let raw = model.transfer(pose, &self.shape)?;
+                if !self.refine {
+                    return Ok(raw);
+                }
+                Ok(self.geometric()?.transfer(&raw)?)
             }
         }
+    }
+
+    /// The shape source's geometric transfer, factored the first time it is needed.
+    fn geometric(&mut self) -> Result<&ShapeTransfer> {
+        if self.geometric.is_none() {
+            self.geometric = Some(ShapeTransfer::new(&self.shape, TransferOptions::default())?);
+        }
+        Ok(self.geometric.as_ref().expect("just built"))
     }
 }
 
 fn transfer(
     model_args: &ModelArgs,
     method: Method,
+    refine: bool,
     pose: &Path,
     shape_path: &Path,
     out: &Path,
 ) -> Result<()> {
-    let mut transferer = Transferer::new(method, read(shape_path, "shape source")?, model_args);
+    let shape = read(shape_path, "shape source")?;
+    let mut transferer = Transferer::new(method, refine, shape, model_args);
     if !pose.is_dir() {
         let result = transferer.transfer(&read(pose, "pose source")?, pose)?;
         return write(out, &result);
