@@ -88,7 +88,8 @@ def test_iep_refines_the_models_result_by_default(
     fixtures: Path, small_shape: Path, tmp_path: Path
 ) -> None:
     """Without --no-refine the model's result is refined: the correspondence transfer of the
-    raw result onto the shape source, for shapes of either topology."""
+    raw result onto the shape source with the refinement's options, for shapes of either
+    topology."""
     model = fixtures / "model.pt"
     pose_path = REPO / "assets" / "a.obj"
     pose, _ = iep_geom.load_mesh(pose_path)
@@ -99,7 +100,13 @@ def test_iep_refines_the_models_result_by_default(
         assert run.returncode == 0, run.stderr
         shape, faces = iep_geom.load_mesh(shape_path)
         raw = python_transfer(model, pose, shape)
-        expected = iep_geom.correspondence_transfer(raw, shape, faces)
+        expected = iep_geom.correspondence_transfer(
+            raw,
+            shape,
+            faces,
+            iterations=iep_geom.REFINE_ITERATIONS,
+            position_weight=iep_geom.REFINE_POSITION_WEIGHT,
+        )
         got, _ = iep_geom.load_mesh(out)
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-4)
         # Refining restores the shape source's edges.

@@ -414,6 +414,10 @@ def test_correspondence_transfer_of_a_body_onto_itself_and_onto_another(body) ->
         iep_geom.correspondence_transfer(pose, shape, f, iterations=0)
 
 
+def test_the_refinement_options_are_exported() -> None:
+    assert iep_geom.REFINE_ITERATIONS == 10 and iep_geom.REFINE_POSITION_WEIGHT == 1e-3
+
+
 def test_edge_length_error_closed_form() -> None:
     v, f = right_triangle()
     assert iep_geom.edge_length_error(v * 3, v, f) == pytest.approx(2.0)

@@ -615,6 +615,8 @@ fn edge_length_error(
 /// correspondence_transfer(P, S, F, iterations=1, position_weight=1e-5) -> float32[n,3]: the
 /// shape source S in the pose of the pose source P, two meshes of one topology (faces F):
 /// ARAP rotations from S's one-rings to P's, then one cotangent solve with S's own edges.
+/// To refine a model's result (P) onto S, pass `iterations=REFINE_ITERATIONS,
+/// position_weight=REFINE_POSITION_WEIGHT`.
 #[pyfunction]
 #[pyo3(signature = (p, s, f, iterations = 1, position_weight = 1e-5))]
 fn correspondence_transfer<'py>(
@@ -784,6 +786,11 @@ impl PyArap {
 #[pymodule]
 #[pyo3(name = "iep_geom")]
 fn iep_geom_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("REFINE_ITERATIONS", TransferOptions::REFINE.iterations)?;
+    m.add(
+        "REFINE_POSITION_WEIGHT",
+        TransferOptions::REFINE.position_weight,
+    )?;
     m.add_class::<PyGeodesicGraph>()?;
     m.add_class::<PyArap>()?;
     m.add_function(wrap_pyfunction!(correspondence_transfer, m)?)?;

@@ -319,6 +319,20 @@ impl Default for TransferOptions {
     }
 }
 
+impl TransferOptions {
+    /// The options for refining a learned model's result (which has the shape source's
+    /// vertices) onto the shape source: 10 iterations with position weight `1e-3`. The result's
+    /// rotations are noisy where a network distorts the body; more local–global iterations with
+    /// a firmer position pull smooth them while keeping the result's pose. On the default
+    /// synthetic test splits, refining a teacher-trained network's results this way gave
+    /// 18.2 cm / 5.9 % (vertex / edge-length error to the ground truth) against 21.0 cm / 9.5 %
+    /// with [`TransferOptions::default`] and 18.7 cm / 34 % raw.
+    pub const REFINE: TransferOptions = TransferOptions {
+        iterations: 10,
+        position_weight: 1e-3,
+    };
+}
+
 /// A prefactored pose transfer onto one shape source: build once, transfer many poses (or
 /// blends of one pose, see [`ShapeTransfer::transfer_blend`]).
 ///

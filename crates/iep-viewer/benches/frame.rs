@@ -82,7 +82,7 @@ fn bench(c: &mut Criterion) {
         let code = controls.code(&codes.pose, &codes.shape, &pca);
         transfer.decode(&code, &scene.shape.mesh).unwrap()
     });
-    let geometric = Geometric::new(scene.pose.mesh.clone(), &scene.shape.mesh).unwrap();
+    let geometric = Geometric::new(scene.pose.mesh.clone(), scene.shape.mesh.clone());
     slider("slider to result (geometric)", &|blend| {
         geometric.blend(blend).unwrap()
     });

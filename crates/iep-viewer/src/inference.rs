@@ -12,49 +12,62 @@ use iep_geom::glam::DMat3;
 use iep_geom::{Mesh, ShapeTransfer, TransferOptions};
 use iep_infer::{Device, Metadata, Model, PoseCode};
 
-/// The geometric side of one pair: b's system factored once, for the geometric method (a's
-/// rotations computed the first time a blend is asked for; a and b must share faces) and for
-/// refining the model's results (any pair: a result always has b's faces).
+/// The geometric side of one pair, each part computed the first time it is needed: b's system
+/// factored for the geometric method and a's rotations (a and b must share faces), and b's
+/// system factored for refining the model's results (any pair: a result has b's faces).
 pub struct Geometric {
     pose: Arc<Mesh>,
-    transfer: ShapeTransfer,
+    shape: Arc<Mesh>,
+    transfer: OnceLock<Result<ShapeTransfer, String>>,
     rotations: OnceLock<Result<Vec<DMat3>, String>>,
+    refiner: OnceLock<Result<ShapeTransfer, String>>,
 }
 
 impl Geometric {
-    /// Factors `shape`'s system for the pair (`pose`, `shape`).
-    pub fn new(pose: Arc<Mesh>, shape: &Mesh) -> Result<Geometric, String> {
-        let transfer =
-            ShapeTransfer::new(shape, TransferOptions::default()).map_err(|e| e.to_string())?;
-        Ok(Geometric {
+    /// The pair (`pose`, `shape`); nothing is computed yet.
+    pub fn new(pose: Arc<Mesh>, shape: Arc<Mesh>) -> Geometric {
+        Geometric {
             pose,
-            transfer,
+            shape,
+            transfer: OnceLock::new(),
             rotations: OnceLock::new(),
-        })
+            refiner: OnceLock::new(),
+        }
     }
 
     /// The shape source with its rotations blended from none (0) to the pose source's (1);
     /// outside [0, 1] extrapolates. An error when a and b do not share faces.
     pub fn blend(&self, blend: f32) -> Result<Mesh, String> {
+        let transfer = factored(&self.transfer, &self.shape, TransferOptions::default())?;
         let rotations = self
             .rotations
-            .get_or_init(|| {
-                self.transfer
-                    .rotations(&self.pose)
-                    .map_err(|e| e.to_string())
-            })
+            .get_or_init(|| transfer.rotations(&self.pose).map_err(|e| e.to_string()))
             .as_ref()
             .map_err(|e| format!("the geometric method: {e}"))?;
-        self.transfer
+        transfer
             .solve_blend(&self.pose, rotations, f64::from(blend))
             .map_err(|e| e.to_string())
     }
 
-    /// A model's result (b's faces) refined: b's own edges, turned as the result's one-rings
-    /// are turned from b's, so that b's body is restored and the result's pose kept.
+    /// A model's result (b's faces) refined with [`TransferOptions::REFINE`]: b's own edges,
+    /// turned as the result's one-rings are turned from b's, so that b's body is restored and
+    /// the result's pose kept.
     pub fn refine(&self, result: &Mesh) -> Result<Mesh, String> {
-        self.transfer.transfer(result).map_err(|e| e.to_string())
+        factored(&self.refiner, &self.shape, TransferOptions::REFINE)?
+            .transfer(result)
+            .map_err(|e| e.to_string())
     }
+}
+
+/// The transfer onto `shape` with `options`, factored into `cell` the first time.
+fn factored<'a>(
+    cell: &'a OnceLock<Result<ShapeTransfer, String>>,
+    shape: &Mesh,
+    options: TransferOptions,
+) -> Result<&'a ShapeTransfer, String> {
+    cell.get_or_init(|| ShapeTransfer::new(shape, options).map_err(|e| e.to_string()))
+        .as_ref()
+        .map_err(Clone::clone)
 }
 
 /// What the result view asks for.
@@ -247,30 +260,23 @@ struct Pair {
     generation: u64,
     pose: Arc<Mesh>,
     shape: Arc<Mesh>,
-    geometric: Option<Result<Geometric, String>>,
+    geometric: Geometric,
 }
 
 impl Pair {
-    fn geometric(&mut self) -> Result<&Geometric, String> {
-        self.geometric
-            .get_or_insert_with(|| Geometric::new(self.pose.clone(), &self.shape))
-            .as_ref()
-            .map_err(Clone::clone)
-    }
-
-    fn result(&mut self, model: Option<&Transfer>, request: &Request) -> Result<Mesh, String> {
+    fn result(&self, model: Option<&Transfer>, request: &Request) -> Result<Mesh, String> {
         match request {
             Request::Model { code, refine } => {
                 let raw = model
                     .ok_or_else(|| "no model loaded".to_string())?
                     .decode(code, &self.shape)?;
                 if *refine {
-                    self.geometric()?.refine(&raw)
+                    self.geometric.refine(&raw)
                 } else {
                     Ok(raw)
                 }
             }
-            Request::Geometric { blend } => self.geometric()?.blend(*blend),
+            Request::Geometric { blend } => self.geometric.blend(*blend),
         }
     }
 }
@@ -305,12 +311,12 @@ fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl
         if let Some((generation, pose, shape)) = pending.pair {
             pair = Some(Pair {
                 generation,
+                geometric: Geometric::new(pose.clone(), shape.clone()),
                 pose,
                 shape,
-                geometric: None,
             });
         }
-        let Some(pair) = &mut pair else { continue };
+        let Some(pair) = &pair else { continue };
         if let (Some(t), true) = (&transfer, reencode) {
             send(Reply::Codes {
                 generation: pair.generation,

@@ -186,8 +186,7 @@ fn screenshot(
         result: None,
     };
     let method = cli.method.unwrap_or_else(|| scene.default_method());
-    let geometric =
-        || Geometric::new(scene.pose.mesh.clone(), &scene.shape.mesh).map_err(anyhow::Error::msg);
+    let geometric = Geometric::new(scene.pose.mesh.clone(), scene.shape.mesh.clone());
     // A model named on the command line is checked even where the geometric method makes the
     // picture: a broken file is an error, not silently ignored.
     let transfer = match (model, method == Method::Model || cli.model.is_some()) {
@@ -196,7 +195,7 @@ fn screenshot(
     };
     match (method, transfer) {
         (Method::Geometric, _) => {
-            let result = geometric()?.blend(cli.blend).map_err(anyhow::Error::msg)?;
+            let result = geometric.blend(cli.blend).map_err(anyhow::Error::msg)?;
             scene.result = Some(result.into());
         }
         (Method::Model, Some(transfer)) => {
@@ -212,7 +211,7 @@ fn screenshot(
                 .decode(&code, &scene.shape.mesh)
                 .map_err(anyhow::Error::msg)?;
             if !cli.no_refine {
-                result = geometric()?.refine(&result).map_err(anyhow::Error::msg)?;
+                result = geometric.refine(&result).map_err(anyhow::Error::msg)?;
             }
             scene.result = Some(result.into());
         }

@@ -92,7 +92,7 @@ fn overlap(a: &[bool], b: &[bool]) -> f64 {
 fn the_geometric_method_shows_b_in_the_pose_of_a_without_a_model() {
     let mut scene = scene();
     assert!(scene.shared_faces().is_ok());
-    let geometric = Geometric::new(scene.pose.mesh.clone(), &scene.shape.mesh).unwrap();
+    let geometric = Geometric::new(scene.pose.mesh.clone(), scene.shape.mesh.clone());
     // At 1 it is the correspondence transfer itself.
     let full = geometric.blend(1.0).unwrap();
     let direct = iep_geom::correspondence_transfer(
@@ -138,7 +138,7 @@ fn refining_the_models_result_restores_the_body_of_b() {
         .encode(&scene.pose.mesh, &scene.shape.mesh)
         .unwrap();
     let raw = transfer.decode(&codes.pose, &scene.shape.mesh).unwrap();
-    let geometric = Geometric::new(scene.pose.mesh.clone(), &scene.shape.mesh).unwrap();
+    let geometric = Geometric::new(scene.pose.mesh.clone(), scene.shape.mesh.clone());
     let refined = geometric.refine(&raw).unwrap();
     let edges = |m: &iep_geom::Mesh| iep_geom::edge_length_error(m, &scene.shape.mesh).unwrap();
     assert!(

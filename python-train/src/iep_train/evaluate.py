@@ -66,11 +66,18 @@ BASELINES: dict[str, tuple[Transfer, dict]] = {
 
 def refined(transfer: Transfer) -> Transfer:
     """``transfer`` with its result refined: the correspondence transfer with the result as the
-    pose source and the shape source as the shape (the result has the shape source's faces)."""
+    pose source and the shape source as the shape (the result has the shape source's faces),
+    with iep_geom's refinement options (as ``iep`` and the viewer)."""
 
     def run(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
         raw = np.ascontiguousarray(transfer(pose, shape, faces), dtype=np.float32)
-        return iep_geom.correspondence_transfer(raw, shape, faces)
+        return iep_geom.correspondence_transfer(
+            raw,
+            shape,
+            faces,
+            iterations=iep_geom.REFINE_ITERATIONS,
+            position_weight=iep_geom.REFINE_POSITION_WEIGHT,
+        )
 
     return run
 

@@ -191,14 +191,15 @@ fn progress(len: usize) -> ProgressBar {
     )
 }
 
-/// One shape source and the means to put poses on it: the geometric transfer, factored once
-/// for the shape (it also refines the model's results), and the model, loaded the first time a
-/// pose needs it.
+/// One shape source and the means to put poses on it: the geometric transfer and the
+/// refinement of the model's results, each factored once for the shape, and the model, loaded
+/// the first time a pose needs it.
 struct Transferer<'a> {
     method: Method,
     refine: bool,
     shape: Mesh,
     geometric: Option<ShapeTransfer>,
+    refiner: Option<ShapeTransfer>,
     model_args: &'a ModelArgs,
     model: Option<Model>,
 }
@@ -210,6 +211,7 @@ impl<'a> Transferer<'a> {
             refine,
             shape,
             geometric: None,
+            refiner: None,
             model_args,
             model: None,
         }
@@ -218,7 +220,17 @@ impl<'a> Transferer<'a> {
     fn transfer(&mut self, pose: &Mesh, pose_path: &Path) -> Result<Mesh> {
         let shared = self.shape.same_topology(pose);
         match (self.method, shared) {
-            (Method::Geometric | Method::Auto, Ok(())) => Ok(self.geometric()?.transfer(pose)?),
+            (Method::Geometric | Method::Auto, Ok(())) => {
+                if self.geometric.is_none() {
+                    self.geometric =
+                        Some(ShapeTransfer::new(&self.shape, TransferOptions::default())?);
+                }
+                Ok(self
+                    .geometric
+                    .as_ref()
+                    .expect("just built")
+                    .transfer(pose)?)
+            }
             (Method::Geometric, Err(why)) => bail!(
                 "{}: the geometric method needs a pose source with the shape source's faces \
                  ({why}); use --method model or auto",
@@ -239,17 +251,12 @@ impl<'a> Transferer<'a> {
                 if !self.refine {
                     return Ok(raw);
                 }
-                Ok(self.geometric()?.transfer(&raw)?)
+                if self.refiner.is_none() {
+                    self.refiner = Some(ShapeTransfer::new(&self.shape, TransferOptions::REFINE)?);
+                }
+                Ok(self.refiner.as_ref().expect("just built").transfer(&raw)?)
             }
         }
-    }
-
-    /// The shape source's geometric transfer, factored the first time it is needed.
-    fn geometric(&mut self) -> Result<&ShapeTransfer> {
-        if self.geometric.is_none() {
-            self.geometric = Some(ShapeTransfer::new(&self.shape, TransferOptions::default())?);
-        }
-        Ok(self.geometric.as_ref().expect("just built"))
     }
 }
 
