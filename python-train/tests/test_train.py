@@ -295,3 +295,21 @@ def test_an_early_ema_follows_the_network_not_its_initialisation(synth_set, tmp_
         return float(sum((x - y).detach().pow(2).sum() for x, y in zip(a, b, strict=True)))
 
     assert distance(ema, raw) < distance(ema, initial)
+
+
+def test_profile_prints_the_parts_of_an_iteration(
+    synth_set: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    main(
+        ["--config", config_file(tmp_path), "--data", str(synth_set), "--profile", "2", "--teacher"]
+    )
+    table = capsys.readouterr().out
+    rows = {line[:40].strip(): line[40:].split() for line in table.splitlines()[1:]}
+    # The last stage of the tiny config has every term on: both discriminators, the teacher
+    # and the geodesic loss.
+    parts = ["D and D_Lap step", "teacher targets (iep_geom)", "intrinsic loss (geodesic targets)"]
+    for part in [*parts, "G backward and update", "one iteration"]:
+        assert part in rows, table
+    shares = [int(v[1].rstrip("%")) for k, v in rows.items() if k != "one iteration"]
+    assert 95 <= sum(shares) <= 105, table
+    assert not list(tmp_path.glob("**/checkpoint.pt"))  # profiling writes no run

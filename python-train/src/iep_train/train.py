@@ -32,7 +32,11 @@ import json
 import os
 import signal
 import sys
+import tempfile
+import time
+from collections import defaultdict
 from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, fields, replace
 from functools import partial
 from pathlib import Path
@@ -309,6 +313,33 @@ class Batches:
         return self.meshes[a], self.meshes[b], self.meshes[y]
 
 
+class Profile:
+    """Wall time spent in each part of the iterations, summed (``--profile`` prints it)."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = defaultdict(float)
+
+    @contextmanager
+    def part(self, name: str) -> Iterator[None]:
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] += time.perf_counter() - start
+
+    def table(self, iterations: int) -> str:
+        """Milliseconds per iteration of each part and its share of the whole iteration (the
+        part named ``iteration``); the rest is the networks' forward passes and the losses."""
+        whole = self.seconds["iteration"]
+        parts = {k: v for k, v in self.seconds.items() if k != "iteration"}
+        parts["forward passes and losses (the rest)"] = whole - sum(parts.values())
+        lines = [f"{'part':<40}{'ms / iteration':>16}{'share':>8}"]
+        for name, seconds in parts.items():
+            lines.append(f"{name:<40}{1000 * seconds / iterations:>16.1f}{seconds / whole:>8.0%}")
+        lines.append(f"{'one iteration':<40}{1000 * whole / iterations:>16.1f}{1:>8.0%}")
+        return "\n".join(lines)
+
+
 @dataclass(frozen=True)
 class Step:
     """One unsupervised iteration's inputs, shared by the D and G steps: the batch, its stage,
@@ -335,6 +366,7 @@ class Trainer:
         self.operator = losses.smoothing_operator(self.batches.meshes_raw[0], self.batches.faces)
         self.operator = self.operator.to(group.device)
         self.iteration = 0
+        self.profile = Profile()
 
     # --- checkpoints -----------------------------------------------------------------------
 
@@ -388,13 +420,17 @@ class Trainer:
     # --- one iteration ---------------------------------------------------------------------
 
     def step(self) -> dict[str, float]:
-        pose, shape, truth = self.batches.draw()
-        if self.config.supervised:
-            logs = self.supervised_step(pose, shape, truth)
-        else:
-            logs = self.unsupervised_step(pose, shape)
-        self.nets.ema_encoder.update_parameters(self.nets.encoder)
-        self.nets.ema_generator.update_parameters(self.nets.generator)
+        part = self.profile.part
+        with part("iteration"):
+            with part("batch"):
+                pose, shape, truth = self.batches.draw()
+            if self.config.supervised:
+                logs = self.supervised_step(pose, shape, truth)
+            else:
+                logs = self.unsupervised_step(pose, shape)
+            with part("EMA"):
+                self.nets.ema_encoder.update_parameters(self.nets.encoder)
+                self.nets.ema_generator.update_parameters(self.nets.generator)
         return logs
 
     def unsupervised_step(self, pose: Tensor, shape: Tensor) -> dict[str, float]:
@@ -416,7 +452,10 @@ class Trainer:
             with torch.no_grad():
                 refs = losses.reference_patches(pose, self.operator, sample)
         step = Step(pose, shape, stage, sample, refs)
-        logs = self.discriminator_step(step) if self.config.use_gan else {}
+        logs = {}
+        if self.config.use_gan:
+            with self.profile.part("D and D_Lap step"):
+                logs = self.discriminator_step(step)
         return logs | self.generator_step(step)
 
     def discriminator_step(self, step: Step) -> dict[str, float]:
@@ -461,7 +500,9 @@ class Trainer:
             terms["gan_rec"] = losses.generator_gan_loss(n.discriminator(rec))
         swap = n.generator(code, shape) if stage >= 2 or c.teacher else None
         if c.teacher:
-            terms["teacher"] = losses.reconstruction_loss(swap, self.teacher_targets(pose, shape))
+            with self.profile.part("teacher targets (iep_geom)"):
+                targets = self.teacher_targets(pose, shape)
+            terms["teacher"] = losses.reconstruction_loss(swap, targets)
         if stage >= 2:
             if c.use_gan:
                 terms["gan_transfer"] = losses.generator_gan_loss(n.discriminator(swap))
@@ -470,7 +511,8 @@ class Trainer:
                     n.dlap, swap, refs, self.operator, sample
                 )
             if stage >= 3 and c.use_geodesic:
-                terms["intrinsic"] = self.intrinsic(swap, shape)
+                with self.profile.part("intrinsic loss (geodesic targets)"):
+                    terms["intrinsic"] = self.intrinsic(swap, shape)
         loss = sum(getattr(w, k) * v for k, v in terms.items())
         self._generator_update(loss)
         return {k: v.item() for k, v in terms.items()}
@@ -518,10 +560,11 @@ class Trainer:
 
     def _generator_update(self, loss: Tensor) -> None:
         n = self.nets
-        n.g_optimiser.zero_grad(set_to_none=True)
-        loss.backward()
-        self.group.average_gradients([*n.encoder.parameters(), *n.generator.parameters()])
-        n.g_optimiser.step()
+        with self.profile.part("G backward and update"):
+            n.g_optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            self.group.average_gradients([*n.encoder.parameters(), *n.generator.parameters()])
+            n.g_optimiser.step()
 
     # --- the loop --------------------------------------------------------------------------
 
@@ -617,6 +660,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--stop-at", type=int, metavar="N", help="stop (with a checkpoint) after iteration N"
     )
     parser.add_argument("--seed", type=int)
+    parser.add_argument(
+        "--profile",
+        type=int,
+        metavar="N",
+        help="time N iterations of the last stage in parts, print the table and exit (no run)",
+    )
     parser.add_argument("--checkpoint-every", type=int)
     parser.add_argument(
         "--supervised",
@@ -637,13 +686,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="ablation: random instead of adaptive geodesic patch seeds",
     )
     args = parser.parse_args(argv)
-    if args.resume is None and (args.data is None or args.out is None):
+    if args.profile is not None and args.data is None:
+        parser.error("--profile needs --data")
+    if args.resume is None and args.profile is None and (args.data is None or args.out is None):
         parser.error("give --data and --out for a new run, or --resume RUN")
     return args
 
 
-def configure(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path]:
-    """The run's config, data and folder from the command line."""
+def configure(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path | None]:
+    """The run's config, data and folder (none for ``--profile`` without ``--out``) from the
+    command line."""
     if args.resume is not None:
         config, data = read_config(args.resume)
         run = args.resume
@@ -667,12 +719,30 @@ def configure(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path]:
         config = replace(config, stages=tuple(args.stages))
     if args.checkpoint_every is not None:
         config = replace(config, checkpoint_every=args.checkpoint_every)
-    return config, Path(data), Path(run)
+    return config, Path(data), Path(run) if run is not None else None
+
+
+def profile(config: TrainConfig, data: Path, run: Path, iterations: int) -> str:
+    """The per-part time table of ``iterations`` iterations in the config's last stage (so that
+    every term it has is on), after one untimed warm-up iteration."""
+    trainer = Trainer(config, data, run, Distributed())
+    last = max(i for i, length in enumerate(config.stages) if length > 0)
+    trainer.iteration = sum(config.stages[:last])
+    trainer.step()
+    trainer.profile = Profile()
+    for _ in range(iterations):
+        trainer.step()
+    return trainer.profile.table(iterations)
 
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
     config, data, run = configure(args)
+    if args.profile is not None:
+        with tempfile.TemporaryDirectory(prefix="iep-profile-") as scratch:
+            print(profile(config, data, Path(scratch), args.profile))
+        return
+    assert run is not None  # parse_args asks for --out or --resume
     group = Distributed()
     try:
         if args.resume is None and (run / "checkpoint.pt").exists():
