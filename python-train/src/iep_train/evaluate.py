@@ -229,15 +229,19 @@ def evaluate(
 
 def table(report: dict) -> str:
     """The report as a plain-text table."""
+    labels = {
+        name: name + (" (supervised)" if model["supervised"] else "")
+        for name, model in report["models"].items()
+    }
+    width = max(len("model"), *map(len, labels.values())) + 2
     lines = [
-        f"{'model':<24}{'split':<18}{'dis. error':>12}{'PMD ×1e-4':>12}"
+        f"{'model':<{width}}{'split':<18}{'dis. error':>12}{'PMD ×1e-4':>12}"
         f"{'edge err.':>12}{'geo. dist.':>12}"
     ]
     for name, model in report["models"].items():
-        label = name + (" (supervised)" if model["supervised"] else "")
         for split, f in model["splits"].items():
             lines.append(
-                f"{label:<24}{split:<18}{f['disentanglement_error']:>12.4f}"
+                f"{labels[name]:<{width}}{split:<18}{f['disentanglement_error']:>12.4f}"
                 f"{f['pmd_1e4']:>12.2f}{f['edge_length_error']:>12.4f}"
                 f"{f['geodesic_distortion']:>12.4f}"
             )
