@@ -1,6 +1,6 @@
 """End to end: the README's main job, `cargo run -p iep-viewer` with no arguments (the bundled
-sample meshes and the bundled model), opens its window under Xvfb, shows the result, captures
-the window and closes; without a display it says what to do; headless, `--screenshot`
+sample meshes, which share faces, so the geometric transfer; the bundled model loaded beside
+it), opens its window under Xvfb, shows the result, captures the window and closes; without a display it says what to do; headless, `--screenshot`
 renders the same scene."""
 
 import os
@@ -36,14 +36,14 @@ def foreground(image: np.ndarray) -> np.ndarray:
     return (np.abs(image[..., :3].astype(int) - [30, 32, 38]) > 3).any(axis=-1)
 
 
-def test_the_main_job_opens_the_window_with_the_model(tmp_path: Path, env: dict[str, str]) -> None:
+def test_the_main_job_opens_the_window_with_the_result(tmp_path: Path, env: dict[str, str]) -> None:
     png = tmp_path / "window.png"
     xvfb = ("xvfb-run", "-a", "-s", "-screen 0 1600x900x24")
     run = run_viewer(["--window-screenshot", str(png)], env, under=xvfb)
     assert run.returncode == 0, run.stderr[-3000:]
     image = np.asarray(Image.open(png).convert("RGB"))
     assert image.shape[0] > 400 and image.shape[1] > 800
-    # The result view (right third of the window) holds a mesh: the bundled model ran.
+    # The result view (right third of the window) holds a mesh.
     right = foreground(image[:, 2 * image.shape[1] // 3 :])
     assert 0.03 < right.mean() < 0.9
 
