@@ -822,18 +822,7 @@ mod tests {
 
     #[test]
     fn a_component_without_a_constraint_is_refused() {
-        let two = Mesh::new(
-            vec![
-                Vec3::ZERO,
-                Vec3::X,
-                Vec3::Y,
-                Vec3::Z,
-                Vec3::Z + Vec3::X,
-                Vec3::Z + Vec3::Y,
-            ],
-            vec![[0, 1, 2], [3, 4, 5]],
-        )
-        .unwrap();
+        let two = crate::primitives::two_triangles();
         let err = Arap::new(
             &two,
             &Constraints {

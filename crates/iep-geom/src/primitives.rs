@@ -141,3 +141,20 @@ pub fn icosphere(subdivisions: u32) -> Mesh {
     }
     Mesh::new(positions, faces).expect("an icosphere is a valid mesh")
 }
+
+/// Two separate triangles (vertices 0–2 and 3–5): a mesh of two connected components.
+#[cfg(test)]
+pub(crate) fn two_triangles() -> Mesh {
+    Mesh::new(
+        vec![
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            Vec3::Z,
+            Vec3::Z + Vec3::X,
+            Vec3::Z + Vec3::Y,
+        ],
+        vec![[0, 1, 2], [3, 4, 5]],
+    )
+    .expect("two triangles are a valid mesh")
+}

@@ -181,23 +181,24 @@ fn colour_maps_change_the_colours_not_the_coverage() {
     assert!(changed_fraction(&view(&plain, 0), &view(&wire, 0)) > 0.02);
 }
 
+/// `iep-viewer --screenshot PNG --view-size 200x300 ARGS a.obj b.obj --map result=displacement`.
+fn screenshot(png: &std::path::Path, args: &[&std::ffi::OsStr]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_iep-viewer"))
+        .arg("--screenshot")
+        .arg(png)
+        .args(["--view-size", "200x300"])
+        .args(args)
+        .args([asset("a.obj"), asset("b.obj")])
+        .args(["--map", "result=displacement"])
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn the_screenshot_command_writes_three_lit_views() {
     let out = tempfile::tempdir().unwrap();
     let png = out.path().join("views.png");
-    let run = Command::new(env!("CARGO_BIN_EXE_iep-viewer"))
-        .args([
-            "--screenshot",
-            png.to_str().unwrap(),
-            "--view-size",
-            "200x300",
-        ])
-        .arg("--model")
-        .arg(model())
-        .args([asset("a.obj"), asset("b.obj")])
-        .args(["--map", "result=displacement"])
-        .output()
-        .unwrap();
+    let run = screenshot(&png, &["--model".as_ref(), model().as_os_str()]);
     assert!(
         run.status.success(),
         "{}",
@@ -217,17 +218,7 @@ fn the_screenshot_command_writes_three_lit_views() {
 fn the_screenshot_command_needs_no_model_for_meshes_that_share_faces() {
     let out = tempfile::tempdir().unwrap();
     let png = out.path().join("views.png");
-    let run = Command::new(env!("CARGO_BIN_EXE_iep-viewer"))
-        .args([
-            "--screenshot",
-            png.to_str().unwrap(),
-            "--view-size",
-            "200x300",
-        ])
-        .arg("--no-model")
-        .args([asset("a.obj"), asset("b.obj")])
-        .output()
-        .unwrap();
+    let run = screenshot(&png, &["--no-model".as_ref()]);
     assert!(
         run.status.success(),
         "{}",

@@ -510,18 +510,7 @@ mod tests {
     #[test]
     fn disconnected_meshes_give_infinity_and_patch_too_large() {
         // Two separate triangles.
-        let mesh = Mesh::new(
-            vec![
-                Vec3::ZERO,
-                Vec3::X,
-                Vec3::Y,
-                Vec3::Z,
-                Vec3::Z + Vec3::X,
-                Vec3::Z + Vec3::Y,
-            ],
-            vec![[0, 1, 2], [3, 4, 5]],
-        )
-        .unwrap();
+        let mesh = crate::primitives::two_triangles();
         let graph = GeodesicGraph::new(&mesh, Connectivity::Edges);
         let d = graph.single_source(0).unwrap();
         assert!(d[3..].iter().all(|x| x.is_infinite()));
