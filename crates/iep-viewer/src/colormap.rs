@@ -1,18 +1,5 @@
 //! Colour maps for per-vertex quantities, and their legends.
 
-/// Viridis, sampled at 9 points (matplotlib's values) and interpolated linearly.
-const VIRIDIS: [[f32; 3]; 9] = [
-    [0.267, 0.005, 0.329],
-    [0.283, 0.141, 0.458],
-    [0.254, 0.265, 0.530],
-    [0.207, 0.372, 0.553],
-    [0.164, 0.471, 0.558],
-    [0.128, 0.567, 0.551],
-    [0.135, 0.659, 0.518],
-    [0.267, 0.749, 0.441],
-    [0.993, 0.906, 0.144],
-];
-
 /// Eight well-separated colours for categories (Tableau 10, less grey and olive).
 const CATEGORIES: [[f32; 3]; 8] = [
     [0.122, 0.467, 0.706],
@@ -32,21 +19,20 @@ pub const BACKGROUND: [f32; 3] = [0.72, 0.72, 0.72];
 /// Marked vertices (the top-ranked seeds).
 pub const MARK: [f32; 3] = [0.95, 0.10, 0.10];
 
-/// Viridis at `t` in `[0, 1]` (clamped; NaN is the low end).
+/// Viridis at `t` in `[0, 1]` (clamped; NaN is the low end), from `colorous` (d3's port of
+/// matplotlib's map), as sRGB in `[0, 1]`.
 ///
 /// ```
 /// use iep_viewer::colormap::viridis;
-/// assert_eq!(viridis(0.0), [0.267, 0.005, 0.329]);
+/// let dark = viridis(0.0);
+/// assert!((dark[0] - 0.267).abs() < 0.005 && (dark[2] - 0.329).abs() < 0.005);
 /// assert_eq!(viridis(2.0), viridis(1.0));
 /// assert!(viridis(0.5)[1] > viridis(0.0)[1]);
 /// ```
 pub fn viridis(t: f32) -> [f32; 3] {
     let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
-    let x = t * (VIRIDIS.len() - 1) as f32;
-    let i = (x.floor() as usize).min(VIRIDIS.len() - 2);
-    let f = x - i as f32;
-    let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
-    [0, 1, 2].map(|c| a[c] + f * (b[c] - a[c]))
+    let c = colorous::VIRIDIS.eval_continuous(f64::from(t));
+    [c.r, c.g, c.b].map(|v| f32::from(v) / 255.0)
 }
 
 /// The colour of category `i` (cycling).
@@ -99,4 +85,34 @@ pub fn scale(values: &[f32], title: &str) -> (Vec<[f32; 3]>, Legend) {
         max,
     };
     (colours, legend)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Published values of matplotlib's viridis (`matplotlib.colormaps["viridis"](t)`), at
+    /// interior points.
+    #[test]
+    fn viridis_matches_matplotlib_between_its_samples() {
+        let published = [
+            (0.05, [0.280267, 0.073417, 0.397163]),
+            (0.45, [0.144759, 0.519093, 0.556572]),
+            (0.85, [0.606045, 0.850733, 0.236712]),
+            (0.95, [0.876168, 0.891125, 0.09525]),
+        ];
+        for (t, expected) in published {
+            let got = viridis(t);
+            for c in 0..3 {
+                assert!(
+                    (got[c] - expected[c]).abs() < 0.03,
+                    "t = {t}: {got:?} against {expected:?}"
+                );
+            }
+        }
+        let eight = viridis(0.8);
+        for (got, expected) in eight.iter().zip([0.477504, 0.821444, 0.318195]) {
+            assert!((got - expected).abs() < 0.01, "{eight:?}");
+        }
+    }
 }
