@@ -352,14 +352,25 @@ fn patch_colours(mesh: &Mesh, seeds: &[u32]) -> (Vec<[f32; 3]>, Legend) {
     let mut colours = vec![colormap::BACKGROUND; mesh.vertex_count()];
     let mut entries = Vec::new();
     for (i, &s) in seeds.iter().enumerate() {
-        let patch = graph.nearest(s, PATCH_SIZE).unwrap_or_default();
+        // A seed whose component is smaller than a patch gets its whole component, and says so.
+        let (patch, label) = match graph.nearest(s, PATCH_SIZE) {
+            Ok(patch) => {
+                let label = format!("patch {} (seed {s}, {} vertices)", i + 1, patch.len());
+                (patch, label)
+            }
+            Err(iep_geom::GeomError::PatchTooLarge { reachable, .. }) => (
+                graph.nearest(s, reachable).unwrap_or_default(),
+                format!(
+                    "patch {} (seed {s}): only {reachable} vertices reachable, fewer than k",
+                    i + 1
+                ),
+            ),
+            Err(e) => (Vec::new(), format!("patch {} (seed {s}): {e}", i + 1)),
+        };
         for &v in &patch {
             colours[v as usize] = colormap::category(i);
         }
-        entries.push((
-            format!("patch {} (seed {s}, {} vertices)", i + 1, patch.len()),
-            colormap::category(i),
-        ));
+        entries.push((label, colormap::category(i)));
     }
     let legend = Legend::Categories {
         title: format!("regional geodesic patches (k = {PATCH_SIZE})"),
@@ -372,6 +383,21 @@ fn patch_colours(mesh: &Mesh, seeds: &[u32]) -> (Vec<[f32; 3]>, Legend) {
 mod tests {
     use super::*;
     use iep_geom::primitives;
+
+    #[test]
+    fn a_patch_larger_than_its_component_says_so_and_covers_the_component() {
+        let small = primitives::icosphere(1); // 42 vertices, fewer than PATCH_SIZE
+        let (colours, legend) = patch_colours(&small, &[0]);
+        assert!(colours.iter().all(|&c| c == colormap::category(0)));
+        let Legend::Categories { entries, .. } = legend else {
+            panic!("a categorical legend")
+        };
+        assert!(
+            entries[0].0.contains("only 42 vertices reachable"),
+            "{}",
+            entries[0].0
+        );
+    }
 
     fn scene() -> Scene {
         let sphere = Arc::new(primitives::icosphere(3));
