@@ -313,3 +313,13 @@ def test_profile_prints_the_parts_of_an_iteration(
     shares = [int(v[1].rstrip("%")) for k, v in rows.items() if k != "one iteration"]
     assert 95 <= sum(shares) <= 105, table
     assert not list(tmp_path.glob("**/checkpoint.pt"))  # profiling writes no run
+
+
+def test_a_time_budget_stops_the_run_with_a_checkpoint(synth_set: Path, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    config = config_file(tmp_path, replace(TINY, stages=(100_000, 0, 0)))
+    main(["--config", config, *data_out(synth_set, run), "--time-budget", "3"])
+    stopped = checkpoint(run)["iteration"]
+    assert 0 < stopped < 100_000 and stopped % 10 == 0
+    main(["--resume", str(run), "--stop-at", str(stopped + 2)])
+    assert checkpoint(run)["iteration"] == stopped + 2

@@ -568,8 +568,9 @@ class Trainer:
 
     # --- the loop --------------------------------------------------------------------------
 
-    def train(self, stop_at: int | None = None) -> None:
-        """Trains to the end of the schedule (or to iteration ``stop_at``), checkpointing every
+    def train(self, stop_at: int | None = None, budget_s: float | None = None) -> None:
+        """Trains to the end of the schedule (or to iteration ``stop_at``, or until ``budget_s``
+        seconds have passed: every process stops at the same iteration), checkpointing every
         ``checkpoint_every`` iterations, at the end, and on Ctrl-C or SIGTERM."""
         from torch.utils.tensorboard import SummaryWriter
 
@@ -583,8 +584,13 @@ class Trainer:
             dynamic_ncols=True,
         )
         previous = signal.signal(signal.SIGTERM, _interrupt)
+        start = time.monotonic()
         try:
             while self.iteration < end:
+                if budget_s is not None and self.iteration % 10 == 0:
+                    over = any(self.group.gather(time.monotonic() - start > budget_s))
+                    if over:
+                        break
                 logs = self.step()
                 self.iteration += 1
                 bar.update()
@@ -658,6 +664,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--stop-at", type=int, metavar="N", help="stop (with a checkpoint) after iteration N"
+    )
+    parser.add_argument(
+        "--time-budget",
+        type=float,
+        metavar="SECONDS",
+        help="stop (with a checkpoint) once this much wall time has passed; --resume goes on",
     )
     parser.add_argument("--seed", type=int)
     parser.add_argument(
@@ -753,7 +765,7 @@ def main(argv: list[str] | None = None) -> None:
         if group.main:
             run.mkdir(parents=True, exist_ok=True)
             write_config(run, config, data)
-        trainer.train(args.stop_at)
+        trainer.train(args.stop_at, args.time_budget)
     except KeyboardInterrupt:
         sys.exit(130)
     finally:
