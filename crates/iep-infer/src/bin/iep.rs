@@ -221,28 +221,23 @@ impl<'a> Transferer<'a> {
         let shared = self.shape.same_topology(pose);
         match (self.method, shared) {
             (Method::Geometric | Method::Auto, Ok(())) => {
-                if self.geometric.is_none() {
-                    self.geometric =
-                        Some(ShapeTransfer::new(&self.shape, TransferOptions::default())?);
-                }
-                Ok(self
-                    .geometric
-                    .as_ref()
-                    .expect("just built")
-                    .transfer(pose)?)
+                let geometric =
+                    factored(&mut self.geometric, &self.shape, TransferOptions::default())?;
+                Ok(geometric.transfer(pose)?)
             }
             (Method::Geometric, Err(why)) => bail!(
                 "{}: the geometric method needs a pose source with the shape source's faces \
                  ({why}); use --method model or auto",
                 pose_path.display()
             ),
-            (Method::Model | Method::Auto, _) => {
+            (method, _) => {
                 if self.model.is_none() {
-                    let model = load_model(self.model_args).with_context(|| {
-                        format!(
+                    let model = load_model(self.model_args).with_context(|| match method {
+                        Method::Auto => format!(
                             "{} does not share the shape source's faces, so it needs the model",
                             pose_path.display()
-                        )
+                        ),
+                        _ => "--method model needs the model".to_string(),
                     });
                     self.model = Some(model?);
                 }
@@ -251,13 +246,23 @@ impl<'a> Transferer<'a> {
                 if !self.refine {
                     return Ok(raw);
                 }
-                if self.refiner.is_none() {
-                    self.refiner = Some(ShapeTransfer::new(&self.shape, TransferOptions::REFINE)?);
-                }
-                Ok(self.refiner.as_ref().expect("just built").transfer(&raw)?)
+                let refiner = factored(&mut self.refiner, &self.shape, TransferOptions::REFINE)?;
+                Ok(refiner.transfer(&raw)?)
             }
         }
     }
+}
+
+/// The transfer onto `shape` with `options`, factored into `cell` the first time.
+fn factored<'c>(
+    cell: &'c mut Option<ShapeTransfer>,
+    shape: &Mesh,
+    options: TransferOptions,
+) -> Result<&'c ShapeTransfer> {
+    if cell.is_none() {
+        *cell = Some(ShapeTransfer::new(shape, options)?);
+    }
+    Ok(cell.as_ref().expect("just built"))
 }
 
 fn transfer(
