@@ -1,7 +1,7 @@
 """End to end: the README's main job, `cargo run -p iep-viewer` with no arguments (the bundled
 sample meshes, which share faces, so the geometric transfer; the bundled model loaded beside
-it), opens its window under Xvfb, shows the result, captures the window and closes; without a display it says what to do; headless, `--screenshot`
-renders the same scene."""
+it), opens its window under Xvfb, shows the result, captures the window and closes; without a
+display it says what to do; headless, `--screenshot` renders the same scene."""
 
 import os
 import subprocess
