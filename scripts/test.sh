@@ -19,10 +19,13 @@ step "cargo test"
 cargo test --workspace
 step "cargo bench (each benchmark once)"
 cargo bench -p iep-geom --bench geodesic_cost -- --test
+cargo bench -p iep-geom --bench transfer -- --test
 cargo bench -p iep-infer --bench transfer -- --test
 cargo bench -p iep-viewer --bench frame -- --test
 step "ruff"
 .venv/bin/ruff check python-train tests crates/iep-infer/tests
 .venv/bin/ruff format --check python-train tests crates/iep-infer/tests
+step "the transfer against numpy/scipy and libigl (one repeat)"
+.venv/bin/python python-train/benchmarks/transfer_vs_peers.py --repeats 1
 step "pytest"
 .venv/bin/python -m pytest python-train tests
