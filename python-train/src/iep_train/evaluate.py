@@ -33,6 +33,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from iep_train.data import bounding_box_centre
 from iep_train.data.loaders import SyntheticBodies
 from iep_train.data.preview import render_grid
 
@@ -48,9 +49,7 @@ Transfer = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 def pose_copied(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """The pose source itself, moved so that its bounding-box centre is the shape source's."""
-    pose_centre = (pose.min(axis=0) + pose.max(axis=0)) / 2
-    shape_centre = (shape.min(axis=0) + shape.max(axis=0)) / 2
-    return pose - pose_centre + shape_centre
+    return pose - bounding_box_centre(pose) + bounding_box_centre(shape)
 
 
 #: The rows every report starts with: both trivial answers and the geometric transfer.

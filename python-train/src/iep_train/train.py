@@ -50,6 +50,7 @@ from torch.optim.swa_utils import AveragedModel
 from tqdm import tqdm
 
 from iep_train import losses
+from iep_train.data import bounding_box_centre
 from iep_train.data.loaders import SyntheticBodies
 from iep_train.model import (
     CONFIGS,
@@ -155,10 +156,10 @@ def normalise(meshes: np.ndarray) -> tuple[Tensor, float]:
     """Meshes ``[S, N, 3]`` centred on their bounding-box centres and divided by the set's scale
     (half its largest extent): the frame the exported model works in. Returns them and the
     scale."""
-    centre = (meshes.max(axis=1, keepdims=True) + meshes.min(axis=1, keepdims=True)) / 2
     extent = meshes.max(axis=1) - meshes.min(axis=1)
     scale = float(extent.max() / 2)
-    return torch.from_numpy(((meshes - centre) / scale).astype(np.float32)), scale
+    centred = (meshes - bounding_box_centre(meshes)) / scale
+    return torch.from_numpy(centred.astype(np.float32)), scale
 
 
 @dataclass
@@ -524,7 +525,7 @@ class Trainer:
         targets = []
         for a, b in zip(pose.cpu().numpy(), shape.cpu().numpy(), strict=True):
             t = iep_geom.correspondence_transfer(a, b, faces)
-            targets.append(t - (t.min(axis=0) + t.max(axis=0)) / 2)
+            targets.append(t - bounding_box_centre(t))
         return torch.from_numpy(np.stack(targets)).to(pose.device)
 
     def intrinsic(self, swap: Tensor, shape: Tensor) -> Tensor:

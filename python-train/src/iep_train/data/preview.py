@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from iep_train.data import bounding_box_centre
+
 
 def render_grid(
     meshes: list[tuple[np.ndarray, np.ndarray, str]],
@@ -35,7 +37,7 @@ def render_grid(
         shade = 0.25 + 0.75 * np.clip(normals @ light, 0.0, 1.0)
         colours = np.outer(shade, [0.78, 0.66, 0.58])
         ax.add_collection3d(Poly3DCollection(triangles, facecolors=colours, linewidths=0))
-        centre = (v.max(axis=0) + v.min(axis=0)) / 2
+        centre = bounding_box_centre(v)[0]
         half = (v.max(axis=0) - v.min(axis=0)).max() / 2
         for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
             setter(c - half, c + half)
