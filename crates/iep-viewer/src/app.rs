@@ -205,13 +205,14 @@ impl ViewerApp {
         self.codes = None;
         self.scene.result = None;
         self.colourings = [None, None, None];
-        self.method = match (self.preferred, self.scene.shared_faces()) {
+        let shared = self.scene.shared_faces();
+        if let (Some(Method::Geometric), Err(why)) = (self.preferred, &shared) {
+            self.message = Some(format!("the geometric method needs shared faces ({why})"));
+        }
+        self.method = match (self.preferred, shared) {
             (Some(Method::Model), _) | (_, Err(_)) => Method::Model,
             (Some(Method::Geometric) | None, Ok(())) => Method::Geometric,
         };
-        if let (Some(Method::Geometric), Err(why)) = (self.preferred, self.scene.shared_faces()) {
-            self.message = Some(format!("the geometric method needs shared faces ({why})"));
-        }
         self.worker.send(Job::Pair {
             generation: self.generation,
             pose: self.scene.pose.mesh.clone(),
