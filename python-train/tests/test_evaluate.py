@@ -11,6 +11,7 @@ import iep_geom
 import numpy as np
 import pytest
 
+from iep_train.data.bodies import SubjectRanges
 from iep_train.data.loaders import SyntheticBodies
 from iep_train.data.synth import SynthConfig, generate
 from iep_train.evaluate import (
@@ -24,13 +25,23 @@ from iep_train.evaluate import (
     table,
 )
 
+#: The adult subject ranges that the figures in ``MEASURED`` were measured on.
+ADULTS = SubjectRanges(
+    age=(0.55, 0.85),
+    muscle=(0.25, 0.75),
+    weight=(0.25, 0.75),
+    height=(0.35, 0.65),
+    proportions=(0.3, 0.7),
+)
+
 
 @pytest.fixture(scope="module")
 def test_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The default set's subjects and poses on the small topology: two held-out subjects, so
-    that every test split has pairs."""
+    """Ten adults in the named poses on the small topology: two held-out subjects, so that
+    every test split has pairs."""
     root = tmp_path_factory.mktemp("eval")
-    generate(root, SynthConfig(topology="2500", preview_count=4))
+    config = SynthConfig(10, ADULTS, random_poses=0, topology="2500", preview_count=4)
+    generate(root, config)
     return root
 
 

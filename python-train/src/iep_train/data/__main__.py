@@ -49,6 +49,9 @@ def main() -> None:
             random_poses=args.random_poses,
             topology=args.topology,
             seed=args.seed,
+            subject_ranges=SubjectRanges(
+                **{f.name: tuple(getattr(args, f.name)) for f in fields(SubjectRanges)}
+            ),
         )
         dataset = generate(args.out, config)
         size = sum(p.stat().st_size for p in args.out.rglob("*") if p.is_file())

@@ -41,19 +41,21 @@ class Subject:
 
 @dataclass(frozen=True)
 class SubjectRanges:
-    """Ranges the subject sampler draws from. Age 2/3 is a young adult, 1 is old; heights of
-    0.3–0.8 gave 1.52–2.12 m, so the default keeps to the realistic middle."""
+    """Ranges the subject sampler draws from. Age 1/3 is a child, 1/2 an adolescent, 2/3 a
+    young adult, 1 old; heights of 0.3–0.8 gave 1.52–2.12 m. The defaults cover most of each
+    range: adolescents to the old, thin to heavy, slight to muscular."""
 
     gender: tuple[float, float] = (0.0, 1.0)
-    age: tuple[float, float] = (0.55, 0.85)
-    muscle: tuple[float, float] = (0.25, 0.75)
-    weight: tuple[float, float] = (0.25, 0.75)
-    height: tuple[float, float] = (0.35, 0.65)
-    proportions: tuple[float, float] = (0.3, 0.7)
+    age: tuple[float, float] = (0.5, 1.0)
+    muscle: tuple[float, float] = (0.05, 0.95)
+    weight: tuple[float, float] = (0.05, 0.95)
+    height: tuple[float, float] = (0.2, 0.8)
+    proportions: tuple[float, float] = (0.1, 0.9)
 
 
 def sample_subjects(count: int, seed: int, ranges: SubjectRanges | None = None) -> list[Subject]:
-    """``count`` subjects drawn uniformly within ``ranges`` (adults by default), seeded."""
+    """``count`` subjects drawn uniformly within ``ranges`` (:class:`SubjectRanges` by default),
+    seeded."""
     ranges = ranges or SubjectRanges()
     rng = np.random.default_rng(seed)
     fields = asdict(ranges)

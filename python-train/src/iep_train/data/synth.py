@@ -11,7 +11,7 @@ Training reads ``dataset.json`` alone: ground truth is kept in its own file so t
 unsupervised path never even loads it. Splits: ``train`` (seen subjects in seen poses) and
 three test splits, ``unseen_subjects`` (held-out subjects in seen poses), ``unseen_poses``
 (seen subjects in held-out poses) and ``unseen_both``. Poses are held out by family (a pose
-and its mirror image go together).
+and its mirror image go together), from the named library only: random poses always train.
 """
 
 from __future__ import annotations
@@ -42,9 +42,11 @@ FORMAT = 1
 class SynthConfig:
     """What :func:`generate` makes. The defaults are the default training set."""
 
-    subjects: int = 10
+    subjects: int = 20
     subject_ranges: SubjectRanges = field(default_factory=SubjectRanges)
-    random_poses: int = 0
+    #: Random poses within joint limits beside the named library; always training poses (the
+    #: held-out pose families are drawn from the named ones).
+    random_poses: int = 100
     topology: str = "6890"
     seed: int = 0
     test_subject_fraction: float = 0.2
@@ -83,7 +85,7 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
     ]
     topo = topology(config.topology)
 
-    families = sorted({pose_family(p.name) for p in poses})
+    families = sorted({pose_family(p.name) for p in POSES})
     unseen_families = _held_out(families, config.test_pose_fraction, rng)
     unseen_subjects = {
         int(i)
