@@ -45,11 +45,12 @@ def networks(seed: int = 0) -> tuple:
     return Encoder(CPU), Generator(CPU), Discriminator(CPU), CooccurrenceDiscriminator(CPU)
 
 
-def small_extrinsic(pose: torch.Tensor, f: np.ndarray, seed: int) -> tuple:
-    """The smoothing operator and a small D_Lap sample (2 patches of 32, 2 references)."""
+def small_extrinsic(pose: torch.Tensor, f: np.ndarray, seed: int, points: int | None) -> tuple:
+    """The smoothing operator and a small D_Lap sample (2 references; ``points`` whole-mesh
+    points, or 2 patches of 32)."""
     v = pose[0].numpy()
     sample = draw_extrinsic(
-        v, f, np.random.default_rng(seed), references=2, patches=2, k=32, max_iterations=10
+        v, f, np.random.default_rng(seed), 2, points, patches=2, k=32, max_iterations=10
     )
     return smoothing_operator(v, f), sample
 
@@ -74,6 +75,26 @@ def test_poisson_disk_centres_keep_their_distance(bodies) -> None:
     assert len(centres) >= 4 and d[~np.eye(len(centres), dtype=bool)].min() >= 0.3
 
 
+def test_whole_mesh_points_cover_the_body_and_keep_apart(bodies) -> None:
+    pose, _, f = bodies
+    v = pose[0].numpy()
+    for count in [24, 60]:
+        sample = draw_extrinsic(v, f, np.random.default_rng(count), points=count)
+        (points,) = sample.indices
+        assert sample.indices.shape == (1, count) and len(set(points)) == count
+        # Spread over the whole body: the points span most of its bounding box ...
+        span = v[points].max(axis=0) - v[points].min(axis=0)
+        assert np.all(span > 0.8 * (v.max(axis=0) - v.min(axis=0)))
+        # ... and no two are closer than a fifth of the spacing of `count` points over its area.
+        area = 0.5 * np.linalg.norm(
+            np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1
+        )
+        d = np.linalg.norm(v[points][:, None] - v[points][None], axis=-1)
+        assert d[~np.eye(count, dtype=bool)].min() > 0.2 * np.sqrt(area.sum() / count)
+    patches = draw_extrinsic(v, f, np.random.default_rng(0), points=None, patches=3, k=20)
+    assert patches.indices.shape == (3, 20)
+
+
 def test_centred_patches_have_unit_rms_radius(bodies) -> None:
     pose = bodies[0]
     indices = np.array([[0, 1, 2, 3, 4, 5], [10, 11, 12, 13, 14, 15]])
@@ -83,10 +104,11 @@ def test_centred_patches_have_unit_rms_radius(bodies) -> None:
     torch.testing.assert_close(p.pow(2).sum(-1).mean(-1), torch.ones(2, 2), atol=1e-5, rtol=0)
 
 
-def test_the_extrinsic_loss_sends_a_gradient_to_g(bodies) -> None:
+@pytest.mark.parametrize("points", [40, None], ids=["whole mesh", "patches"])
+def test_the_extrinsic_loss_sends_a_gradient_to_g(bodies, points: int | None) -> None:
     pose, shape, f = bodies
     e, g, _, d_lap = networks()
-    op, sample = small_extrinsic(pose, f, 1)
+    op, sample = small_extrinsic(pose, f, 1, points)
     fake = g(e(pose), shape)
     refs = reference_patches(pose, op, sample)
     extrinsic_generator_loss(d_lap, fake, refs, op, sample).backward()
@@ -117,7 +139,7 @@ def test_the_intrinsic_loss_is_zero_for_the_shape_and_grows_with_stretch(bodies)
 def test_both_discriminators_learn_from_one_step(bodies) -> None:
     pose, shape, f = bodies
     e, g, d, d_lap = networks()
-    op, sample = small_extrinsic(pose, f, 2)
+    op, sample = small_extrinsic(pose, f, 2, 40)
     before = [p.detach().clone() for p in [*d.parameters(), *d_lap.parameters()]]
     with torch.no_grad():
         fake = g(e(pose), shape)

@@ -32,6 +32,7 @@ TINY = replace(
     stages=(2, 2, 2),
     batch_size=2,
     extrinsic_references=2,
+    extrinsic_points=24,
     extrinsic_patches=2,
     extrinsic_patch_size=16,
     max_smoothing=4,
@@ -90,6 +91,8 @@ def test_stages_switch_the_losses_on_and_ablations_off(synth_set: Path, tmp_path
     taught = replace(TINY, teacher=True, use_gan=False)
     first = {"rec", "teacher"}
     assert keys_by_stage(taught) == [first, first, first | {"intrinsic"}]
+    selfsup = replace(TINY, self_supervision=True, use_gan=False, use_geodesic=False)
+    assert keys_by_stage(selfsup) == [{"rec", "self_supervision"}] * 3
     assert TINY.stage(0) == 1 and TINY.stage(2) == 2 and TINY.stage(4) == 3
 
 
@@ -131,12 +134,13 @@ def test_the_teacher_targets_are_the_correspondence_transfer_and_codes_see_shuff
     assert not torch.equal(first, pose[0, : first.shape[0]])
 
 
-def test_the_teacher_moves_the_swap_towards_its_targets(synth_set: Path, tmp_path: Path) -> None:
-    config = replace(TINY, stages=(40, 0, 0), lr=1e-3, teacher=True, use_gan=False)
+@pytest.mark.parametrize("term", ["teacher", "self_supervision"])
+def test_the_label_free_targets_are_learnt(synth_set: Path, tmp_path: Path, term: str) -> None:
+    config = replace(TINY, stages=(40, 0, 0), lr=1e-3, use_gan=False, **{term: True})
     trainer = Trainer(config, synth_set, tmp_path, Distributed())
     taught = []
     for _ in range(40):
-        taught.append(trainer.step()["teacher"])
+        taught.append(trainer.step()[term])
         trainer.iteration += 1
     assert np.mean(taught[-5:]) < 0.5 * np.mean(taught[:5]), taught
 

@@ -85,6 +85,19 @@ def poisson_disk_vertices(v: np.ndarray, radius: float, rng: np.random.Generator
     return np.array(chosen, dtype=np.int64)
 
 
+def poisson_disk_sample(
+    v: np.ndarray, f: np.ndarray, count: int, rng: np.random.Generator
+) -> np.ndarray:
+    """``count`` vertices spread over the whole surface: :func:`poisson_disk_vertices` with a
+    radius of about the spacing of ``count`` points over the mesh's area, shrunk until the
+    throw yields at least ``count``, then the first ``count`` of the throw's random order."""
+    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
+    radius = float(np.sqrt(area.sum() / count))
+    while len(chosen := poisson_disk_vertices(v, radius, rng)) < count:
+        radius *= 0.8
+    return chosen[:count]
+
+
 def patch_indices(v: np.ndarray, f: np.ndarray, centres: np.ndarray, k: int) -> np.ndarray:
     """``[C, k]`` vertex indices of the k nearest vertices (by edge-graph distance) of each
     centre."""
@@ -93,8 +106,8 @@ def patch_indices(v: np.ndarray, f: np.ndarray, centres: np.ndarray, k: int) -> 
 
 
 def centred_patches(x: Tensor, indices: np.ndarray) -> Tensor:
-    """``[B, C, k, 3]`` patches of ``x [B, N, 3]``, each centred on its mean and scaled to unit
-    RMS radius, so that D_Lap judges the local shape of a pose, not position or body size."""
+    """``[B, C, k, 3]`` point sets of ``x [B, N, 3]``, each centred on its mean and scaled to
+    unit RMS radius, so that D_Lap judges the shape of a pose, not position or body size."""
     p = x[:, torch.from_numpy(indices)]
     p = p - p.mean(dim=2, keepdim=True)
     return p / p.pow(2).sum(dim=-1).mean(dim=2, keepdim=True).sqrt().unsqueeze(-1).clamp_min(1e-8)
@@ -103,11 +116,12 @@ def centred_patches(x: Tensor, indices: np.ndarray) -> Tensor:
 @dataclass(frozen=True)
 class ExtrinsicSample:
     """One draw of D_Lap's inputs: smoothing iteration counts (the judged mesh's and the
-    references') and the patches' vertex indices."""
+    references') and the vertex indices of the point sets it judges: ``[1, P]`` for one
+    whole-mesh Poisson-disk set, ``[C, k]`` for C local patches."""
 
     judged_iterations: int
     reference_iterations: tuple[int, ...]
-    indices: np.ndarray  # [C, k]
+    indices: np.ndarray
 
 
 def draw_extrinsic(
@@ -115,17 +129,23 @@ def draw_extrinsic(
     f: np.ndarray,
     rng: np.random.Generator,
     references: int = 3,
+    points: int | None = 60,
     patches: int = 4,
     k: int = 64,
     max_iterations: int = 100,
 ) -> ExtrinsicSample:
-    """Random smoothing counts from ``1..=max_iterations`` and Poisson-disk patch centres."""
-    extent = float((v.max(axis=0) - v.min(axis=0)).max())
-    centres = poisson_disk_vertices(v, extent / 4, rng)[:patches]
+    """Random smoothing counts from ``1..=max_iterations`` and either ``points`` Poisson-disk
+    vertices over the whole mesh (the reference code's D_Lap input, which keeps the body's
+    layout) or, with ``points=None``, ``patches`` local patches of ``k`` vertices around
+    Poisson-disk centres (where a piece of thigh looks alike in every pose)."""
+    if points is not None:
+        indices = poisson_disk_sample(v, f, points, rng)[None]
+    else:
+        extent = float((v.max(axis=0) - v.min(axis=0)).max())
+        centres = poisson_disk_vertices(v, extent / 4, rng)[:patches]
+        indices = patch_indices(v, f, centres, k)
     counts = rng.integers(1, max_iterations + 1, size=references + 1)
-    return ExtrinsicSample(
-        int(counts[0]), tuple(int(c) for c in counts[1:]), patch_indices(v, f, centres, k)
-    )
+    return ExtrinsicSample(int(counts[0]), tuple(int(c) for c in counts[1:]), indices)
 
 
 def reference_patches(pose_source: Tensor, operator: Tensor, sample: ExtrinsicSample) -> Tensor:

@@ -16,7 +16,7 @@ All vertex tensors are ``[B, N, 3]`` in the normalised frame (see :mod:`iep_trai
 from __future__ import annotations
 
 import itertools
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import torch
 from torch import Tensor, nn
@@ -46,7 +46,9 @@ CPU = ModelConfig(
     discriminator_widths=(32, 64, 128),
     discriminator_hidden=64,
 )
-CONFIGS = {"paper": PAPER, "cpu": CPU}
+#: The CPU networks with G twice as wide (and a pose code to match): the capacity step.
+CPU_WIDE = replace(CPU, pose_dim=256, generator_widths=(256, 128, 64))
+CONFIGS = {"paper": PAPER, "cpu": CPU, "cpu-wide": CPU_WIDE}
 
 
 def _points_first(v: Tensor) -> Tensor:

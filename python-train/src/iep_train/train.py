@@ -15,7 +15,11 @@ the ground-truth pair ``y``), the one path that reads labels; its runs say so in
 one topology, so the correspondence transfer ``T(x¹, x²)`` (``iep_geom``) of each random pair
 is a pseudo-target, ``‖G(E(x¹′), x²) − T(x¹, x²)‖²``, with ``x¹′`` the pose source's vertices
 in a random order and a random subset of them (half to all), so that the pose code never
-leans on the vertex order. ``--no-gan`` drops both discriminators and their terms.
+leans on the vertex order. ``--self-supervision`` adds ``‖G(E(x), swung(x)) − x‖²``, with
+``swung(x)`` x's extremities turned by ARAP (:mod:`iep_train.self_supervision`), no label
+either. ``--no-gan`` drops both discriminators and their terms. D_Lap judges 60 Poisson-disk
+points over the whole smoothed mesh, as the reference code does; ``--dlap-patches`` gives it
+the four local patches of the first bundled model instead.
 
 A run folder holds ``config.json`` (the full config, copied at the start), ``checkpoint.pt``
 (written atomically every ``checkpoint_every`` iterations, at the end and on Ctrl-C or
@@ -60,6 +64,7 @@ from iep_train.model import (
     Generator,
     ModelConfig,
 )
+from iep_train.self_supervision import find_extremities, swing
 
 #: Bumped when a checkpoint's contents change.
 CHECKPOINT_FORMAT = 1
@@ -75,6 +80,7 @@ class LossWeights:
     extrinsic: float = 0.1
     intrinsic: float = 1.0
     teacher: float = 1.0
+    self_supervision: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -93,9 +99,12 @@ class TrainConfig:
     r1_gamma: float = 0.1
     r1_every: int = 4
     ema_decay: float = 0.999
-    #: D_Lap's inputs: reference smoothings, patches per mesh, vertices per patch, and the
-    #: largest smoothing count (counts are drawn from 1..=this).
+    #: D_Lap's inputs: reference smoothings; Poisson-disk points over the whole mesh (the
+    #: reference code's input, the default) or, with ``extrinsic_points`` None, local patches
+    #: (patches per mesh, vertices per patch); and the largest smoothing count (counts are
+    #: drawn from 1..=this).
     extrinsic_references: int = 3
+    extrinsic_points: int | None = 60
     extrinsic_patches: int = 4
     extrinsic_patch_size: int = 64
     max_smoothing: int = 100
@@ -111,6 +120,9 @@ class TrainConfig:
     #: The geometric teacher: the correspondence transfer of each pair as a pseudo-target, and
     #: pose codes from shuffled subsets of the pose source's vertices (needs no labels).
     teacher: bool = False
+    #: The ARAP self-supervision: G(E(x), swung(x)) = x, with x's extremities swung by ARAP
+    #: (:mod:`iep_train.self_supervision`; needs no labels).
+    self_supervision: bool = False
     #: The supervised NPT-style reference (reads ground-truth labels; not IEP-GAN).
     supervised: bool = False
     checkpoint_every: int = 500
@@ -150,6 +162,7 @@ TRAIN_CONFIGS = {
     "paper": TrainConfig(),
     "cpu": TrainConfig(model="cpu", stages=(1_500, 1_500, 2_000), lr=2e-4, checkpoint_every=250),
 }
+TRAIN_CONFIGS["cpu-wide"] = replace(TRAIN_CONFIGS["cpu"], model="cpu-wide")
 
 
 def normalise(meshes: np.ndarray) -> tuple[Tensor, float]:
@@ -366,6 +379,8 @@ class Trainer:
         self.batches = Batches(self.data, config, group.rank, group.device)
         self.operator = losses.smoothing_operator(self.batches.meshes_raw[0], self.batches.faces)
         self.operator = self.operator.to(group.device)
+        if config.self_supervision:
+            self.extremities = find_extremities(self.batches.meshes_raw[0], self.batches.faces)
         self.iteration = 0
         self.profile = Profile()
 
@@ -444,6 +459,7 @@ class Trainer:
                 self.batches.faces,
                 self.batches.rng,
                 references=c.extrinsic_references,
+                points=c.extrinsic_points,
                 patches=c.extrinsic_patches,
                 k=c.extrinsic_patch_size,
                 max_iterations=c.max_smoothing,
@@ -504,6 +520,10 @@ class Trainer:
             with self.profile.part("teacher targets (iep_geom)"):
                 targets = self.teacher_targets(pose, shape)
             terms["teacher"] = losses.reconstruction_loss(swap, targets)
+        if c.self_supervision:
+            with self.profile.part("swung pose sources (iep_geom)"):
+                swung = self.swung(pose)
+            terms["self_supervision"] = losses.reconstruction_loss(n.generator(code, swung), pose)
         if stage >= 2:
             if c.use_gan:
                 terms["gan_transfer"] = losses.generator_gan_loss(n.discriminator(swap))
@@ -527,6 +547,13 @@ class Trainer:
             t = iep_geom.correspondence_transfer(a, b, faces)
             targets.append(t - bounding_box_centre(t))
         return torch.from_numpy(np.stack(targets)).to(pose.device)
+
+    def swung(self, pose: Tensor) -> Tensor:
+        """Each pose source with its extremities swung by ARAP (the self-supervision's shape
+        sources)."""
+        faces, rng = self.batches.faces, self.batches.rng
+        swung = [swing(x, faces, self.extremities, rng) for x in pose.cpu().numpy()]
+        return torch.from_numpy(np.stack(swung).astype(np.float32)).to(pose.device)
 
     def intrinsic(self, swap: Tensor, shape: Tensor) -> Tensor:
         """The regional geodesic loss of each swapped mesh against its shape source, on patches
@@ -690,8 +717,19 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         action="store_true",
         help="the geometric teacher: the correspondence transfer of each pair as its target",
     )
+    parser.add_argument(
+        "--self-supervision",
+        action="store_true",
+        help="the ARAP self-supervision: G(E(x), x with its extremities swung) = x",
+    )
     parser.add_argument("--no-gan", action="store_true", help="without D, D_Lap and GAN terms")
     parser.add_argument("--no-dlap", action="store_true", help="ablation: without D_Lap")
+    parser.add_argument(
+        "--dlap-patches",
+        action="store_true",
+        help="ablation: D_Lap on four local patches (as first bundled) instead of whole-mesh "
+        "Poisson-disk points",
+    )
     parser.add_argument("--no-geodesic", action="store_true", help="ablation: no intrinsic loss")
     parser.add_argument(
         "--random-seeds",
@@ -724,10 +762,13 @@ def configure(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path | None]
             "use_dlap": False if args.no_dlap else None,
             "use_gan": False if args.no_gan else None,
             "teacher": args.teacher or None,
+            "self_supervision": args.self_supervision or None,
             "use_geodesic": False if args.no_geodesic else None,
             "adaptive_seeds": False if args.random_seeds else None,
         }
         config = replace(config, **{k: v for k, v in overrides.items() if v is not None})
+        if args.dlap_patches:
+            config = replace(config, extrinsic_points=None)
     if args.stages is not None:
         config = replace(config, stages=tuple(args.stages))
     if args.checkpoint_every is not None:
