@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from iep_train.atomic import write_text
 from iep_train.data.bodies import decimate, reference_faces, rest_body
 
 TARGET_VERTICES = 6890
@@ -24,9 +25,7 @@ def write_obj(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
     lines = [f"# anny rest body decimated to {len(vertices)} vertices (make_benchmark_body.py)"]
     lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vertices]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(path)
+    write_text(path, "\n".join(lines) + "\n")
 
 
 def main() -> None:

@@ -18,7 +18,15 @@ from iep_train.data.bodies import (
     sample_subjects,
     topology,
 )
-from iep_train.data.loaders import Dfaust, Faust, ObjFolder, SyntheticBodies
+from iep_train.data.loaders import (
+    Dfaust,
+    Faust,
+    ObjFolder,
+    PackedMeshes,
+    SyntheticBodies,
+    pack,
+    training_set,
+)
 from iep_train.data.poses import JOINT_LIMITS, POSES, Pose, mirror, named_poses, random_pose
 from iep_train.data.synth import SynthConfig, generate, pose_family
 
@@ -292,3 +300,27 @@ def test_obj_folder_with_mirroring(tmp_path: Path) -> None:
     tri = item[mirrored.faces]
     volume = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6
     assert volume == pytest.approx(8.0)
+
+
+# --- packed sets -----------------------------------------------------------------------------
+
+
+def test_a_packed_set_holds_the_split_and_trains_like_the_folder(synth_set: Path, tmp_path) -> None:
+    folder = SyntheticBodies(synth_set, "train")
+    path = pack(folder, tmp_path / "train.npz")
+    packed = training_set(path)
+    assert packed.names == folder.names and len(packed) == len(folder)
+    np.testing.assert_array_equal(packed.faces, folder.faces)
+    for i in [0, len(folder) - 1]:
+        np.testing.assert_array_equal(packed.vertices(i), folder.vertices(i))
+    with pytest.raises(ValueError, match="carries no labels"):
+        training_set(path, labels=True)
+
+
+def test_a_bad_packed_file_is_named(tmp_path) -> None:
+    np.savez(tmp_path / "other.npz", vertices=np.zeros((1, 3, 3)))
+    with pytest.raises(ValueError, match=r"other\.npz: not a packed mesh set \(no faces, format"):
+        PackedMeshes(tmp_path / "other.npz")
+    (tmp_path / "text.npz").write_text("hello")
+    with pytest.raises(ValueError, match=r"text\.npz: not a packed mesh set"):
+        PackedMeshes(tmp_path / "text.npz")

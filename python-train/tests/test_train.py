@@ -22,9 +22,11 @@ import pytest
 import torch
 from conftest import REPO
 
+from iep_train.config import TRAIN_CONFIGS, TrainConfig
+from iep_train.distributed import Distributed
 from iep_train.export import export_run
 from iep_train.model import CONFIGS, Encoder, Generator
-from iep_train.train import TRAIN_CONFIGS, Distributed, TrainConfig, Trainer, main
+from iep_train.train import Trainer, main
 
 #: Tiny D_Lap and geodesic patches and few smoothing steps, so that a test iteration is fast.
 TINY = replace(

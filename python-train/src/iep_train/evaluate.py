@@ -33,6 +33,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from iep_train.atomic import write_text
 from iep_train.data import bounding_box_centre
 from iep_train.data.loaders import SyntheticBodies
 from iep_train.data.preview import render_grid
@@ -217,10 +218,7 @@ def evaluate(
                     *((results[n][p], dataset.faces, n) for n in rows if n != UNCHANGED),
                     (dataset.vertices(k), dataset.faces, "ground truth"),
                 ]
-    path = out / "report.json"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(report, indent=2) + "\n")
-    tmp.replace(path)
+    write_text(out / "report.json", json.dumps(report, indent=2) + "\n")
     if picture:
         render_grid(picture, out / "report.png", columns=len(rows) + 2)
     return report

@@ -1,4 +1,4 @@
-"""Export to the model contract (``shared/DESIGN.md``): a scripted TorchScript module with
+"""Export to the model contract (``docs/MODEL_CONTRACT.md``): a scripted TorchScript module with
 
 - ``encode_pose(v [B,N,3]) -> [B,P]``: the global pose code;
 - ``decode(z [B,P], shape [B,M,3]) -> [B,M,3]``: the shape source re-posed by ``z``;
@@ -29,7 +29,12 @@ import iep_geom
 import numpy as np
 import torch
 from torch import Tensor, nn
+from torch.optim.swa_utils import AveragedModel
 
+from iep_train.atomic import atomic_path
+from iep_train.config import read_config
+from iep_train.data.batches import normalisation_scale
+from iep_train.data.loaders import training_set
 from iep_train.model import CONFIGS, Encoder, Generator, ModelConfig
 
 #: Bumped on any change to the exported module's interface or metadata.
@@ -118,20 +123,13 @@ def export(
     with warnings.catch_warnings():  # TorchScript's deprecation notice in torch 2.15
         warnings.simplefilter("ignore", FutureWarning)
         scripted = torch.jit.script(model)
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        torch.jit.save(scripted, str(tmp))
-    tmp.replace(path)
-    return path
+        with atomic_path(Path(path)) as tmp:
+            torch.jit.save(scripted, str(tmp))
+    return Path(path)
 
 
 def export_run(run: Path, out: Path, evaluation: dict | None = None) -> Path:
     """Exports a training run's EMA networks (see :mod:`iep_train.train`)."""
-    from torch.optim.swa_utils import AveragedModel
-
-    from iep_train.data.loaders import SyntheticBodies
-    from iep_train.train import read_config
-
     config, data = read_config(run)
     path = run / "checkpoint.pt"
     if not path.exists():
@@ -141,7 +139,7 @@ def export_run(run: Path, out: Path, evaluation: dict | None = None) -> Path:
     encoder, generator = AveragedModel(Encoder(model)), AveragedModel(Generator(model))
     encoder.load_state_dict(state["ema_encoder"])
     generator.load_state_dict(state["ema_generator"])
-    dataset = SyntheticBodies(data, "train")
+    dataset = training_set(data)
     meshes = np.stack([dataset.vertices(i) for i in range(len(dataset))])
     return export(
         out,
@@ -168,7 +166,6 @@ def export_untrained(name: str, data: Path, out: Path, seed: int) -> Path:
     if not paths:
         raise ValueError(f"{data}: no OBJ or PLY meshes")
     meshes = np.stack([iep_geom.load_mesh(p)[0] for p in paths])
-    extent = meshes.max(axis=1) - meshes.min(axis=1)
     torch.manual_seed(seed)
     config = CONFIGS[name]
     return export(
@@ -176,7 +173,7 @@ def export_untrained(name: str, data: Path, out: Path, seed: int) -> Path:
         Encoder(config),
         Generator(config),
         config,
-        scale=float(extent.max() / 2),
+        scale=normalisation_scale(meshes),
         training={
             "data": str(data),
             "vertex_count": int(meshes.shape[1]),

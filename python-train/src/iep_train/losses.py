@@ -1,4 +1,4 @@
-"""The IEP-GAN losses (shared/DESIGN.md, "The objective and its schedule").
+"""The IEP-GAN losses (docs/TRAINING.md, "The objective").
 
 All geometry comes from ``iep_geom``; what must carry a gradient to G (smoothing of the fake
 branch, path lengths on G's output) is done in torch with matrices ``iep_geom`` builds. The

@@ -17,9 +17,15 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import asdict, dataclass, replace
+from functools import partial
+from typing import TYPE_CHECKING
 
 import torch
 from torch import Tensor, nn
+from torch.optim.swa_utils import AveragedModel
+
+if TYPE_CHECKING:
+    from iep_train.config import TrainConfig
 
 
 @dataclass(frozen=True)
@@ -188,3 +194,56 @@ class CooccurrenceDiscriminator(nn.Module):
         f = self.features(judged)
         refs = self.features(references.reshape(b * r, k, 3)).reshape(b, r, -1).mean(dim=1)
         return self.head(torch.cat([f, refs, (f - refs).abs()], dim=1)).squeeze(1)
+
+
+# --- what training holds -----------------------------------------------------------------
+
+
+@dataclass
+class Networks:
+    """E, G, D and D_Lap, the EMA of E and G, and the optimisers."""
+
+    encoder: Encoder
+    generator: Generator
+    discriminator: Discriminator
+    dlap: CooccurrenceDiscriminator
+    ema_encoder: AveragedModel
+    ema_generator: AveragedModel
+    g_optimiser: torch.optim.Optimizer
+    d_optimiser: torch.optim.Optimizer
+
+    @classmethod
+    def create(cls, config: TrainConfig, model: ModelConfig, device: torch.device) -> Networks:
+        e, g = Encoder(model).to(device), Generator(model).to(device)
+        d, d_lap = Discriminator(model).to(device), CooccurrenceDiscriminator(model).to(device)
+        ema = partial(_ema_with_warmup, decay=config.ema_decay)
+        kwargs = {"lr": config.lr, "betas": config.betas}
+        return cls(
+            e,
+            g,
+            d,
+            d_lap,
+            AveragedModel(e, avg_fn=ema, use_buffers=True),
+            AveragedModel(g, avg_fn=ema, use_buffers=True),
+            torch.optim.Adam([*e.parameters(), *g.parameters()], **kwargs),
+            torch.optim.Adam([*d.parameters(), *d_lap.parameters()], **kwargs),
+        )
+
+    def modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
+        return {
+            "encoder": self.encoder,
+            "generator": self.generator,
+            "discriminator": self.discriminator,
+            "dlap": self.dlap,
+            "ema_encoder": self.ema_encoder,
+            "ema_generator": self.ema_generator,
+            "g_optimiser": self.g_optimiser,
+            "d_optimiser": self.d_optimiser,
+        }
+
+
+def _ema_with_warmup(average: Tensor, current: Tensor, count: Tensor, decay: float) -> Tensor:
+    """One EMA step whose decay ramps up, ``min(decay, (1 + n) / (10 + n))``, so that an early
+    checkpoint's average is not mostly the random initialisation."""
+    d = min(decay, (1 + float(count)) / (10 + float(count)))
+    return d * average + (1 - d) * current

@@ -1,4 +1,4 @@
-"""Training IEP-GAN (shared/DESIGN.md, "The objective and its schedule").
+"""Training IEP-GAN (docs/TRAINING.md: the objective, the configs, the switches).
 
     python -m iep_train.train --config cpu --data DATA --out runs/NAME
     python -m iep_train.train --resume runs/NAME
@@ -18,340 +18,42 @@ in a random order and a random subset of them (half to all), so that the pose co
 leans on the vertex order. ``--self-supervision`` adds ``‖G(E(x), swung(x)) − x‖²``, with
 ``swung(x)`` x's extremities turned by ARAP (:mod:`iep_train.self_supervision`), no label
 either. ``--no-gan`` drops both discriminators and their terms. D_Lap judges 60 Poisson-disk
-points over the whole smoothed mesh, as the reference code does; ``--dlap-patches`` gives it
-the four local patches of the first bundled model instead.
+points over the whole smoothed mesh (``--dlap-patches``: four local patches instead).
 
-A run folder holds ``config.json`` (the full config, copied at the start), ``checkpoint.pt``
+A run folder holds ``config.json`` (the full config, written at the start), ``checkpoint.pt``
 (written atomically every ``checkpoint_every`` iterations, at the end and on Ctrl-C or
 SIGTERM: every network, optimiser, EMA and RNG state, so ``--resume`` continues exactly) and
 ``tensorboard/`` (scalars). Under ``torchrun`` each process trains on its own batches and the
-gradients are averaged with ``all_reduce`` (gloo on CPU, NCCL on CUDA), as StyleGAN2-ADA does:
-DistributedDataParallel's wrapper does not support the double backward of the R1 penalty.
-"""
+gradients are averaged with ``all_reduce`` (gloo on CPU, NCCL on CUDA): see
+:mod:`iep_train.distributed`."""
 
 from __future__ import annotations
 
-import argparse
-import json
-import os
 import signal
 import sys
 import tempfile
 import time
-from collections import defaultdict
-from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field, fields, replace
-from functools import partial
+from dataclasses import dataclass
 from pathlib import Path
 
 import iep_geom
 import numpy as np
 import torch
-import torch.distributed as dist
-from torch import Tensor, nn
-from torch.optim.swa_utils import AveragedModel
+from torch import Tensor
 from tqdm import tqdm
 
 from iep_train import losses
+from iep_train.atomic import atomic_path
+from iep_train.config import TrainConfig, configure, parse_args, write_config
 from iep_train.data import bounding_box_centre
-from iep_train.data.loaders import SyntheticBodies
-from iep_train.model import (
-    CONFIGS,
-    CooccurrenceDiscriminator,
-    Discriminator,
-    Encoder,
-    Generator,
-    ModelConfig,
-)
+from iep_train.data.batches import Batches
+from iep_train.distributed import Distributed
+from iep_train.model import CONFIGS, Networks
+from iep_train.profile import Profile
 from iep_train.self_supervision import find_extremities, swing
 
 #: Bumped when a checkpoint's contents change.
 CHECKPOINT_FORMAT = 1
-
-
-@dataclass(frozen=True)
-class LossWeights:
-    """Weights of the objective's terms."""
-
-    rec: float = 1.0
-    gan_rec: float = 0.01
-    gan_transfer: float = 0.01
-    extrinsic: float = 0.1
-    intrinsic: float = 1.0
-    teacher: float = 1.0
-    self_supervision: float = 1.0
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """Everything a run depends on; saved as the run's ``config.json``."""
-
-    model: str = "paper"
-    #: Lengths of stages 1, 2 and 3 in iterations.
-    stages: tuple[int, int, int] = (10_000, 20_000, 70_000)
-    batch_size: int = 4
-    lr: float = 5e-5
-    betas: tuple[float, float] = (0.0, 0.99)
-    weights: LossWeights = field(default_factory=LossWeights)
-    #: R1 weight γ (the penalty is γ/2 · ‖∇D(real)‖²), for D and D_Lap, applied lazily every
-    #: ``r1_every`` iterations with its weight scaled to match (StyleGAN2).
-    r1_gamma: float = 0.1
-    r1_every: int = 4
-    ema_decay: float = 0.999
-    #: D_Lap's inputs: reference smoothings; Poisson-disk points over the whole mesh (the
-    #: reference code's input, the default) or, with ``extrinsic_points`` None, local patches
-    #: (patches per mesh, vertices per patch); and the largest smoothing count (counts are
-    #: drawn from 1..=this).
-    extrinsic_references: int = 3
-    extrinsic_points: int | None = 60
-    extrinsic_patches: int = 4
-    extrinsic_patch_size: int = 64
-    max_smoothing: int = 100
-    #: The intrinsic loss: top-N seeds and k vertices per patch.
-    intrinsic_seeds: int = 4
-    intrinsic_patch_size: int = 300
-    #: The paper's ablations.
-    use_dlap: bool = True
-    use_geodesic: bool = True
-    adaptive_seeds: bool = True
-    #: The discriminators D and D_Lap and their GAN terms.
-    use_gan: bool = True
-    #: The geometric teacher: the correspondence transfer of each pair as a pseudo-target, and
-    #: pose codes from shuffled subsets of the pose source's vertices (needs no labels).
-    teacher: bool = False
-    #: The ARAP self-supervision: G(E(x), swung(x)) = x, with x's extremities swung by ARAP
-    #: (:mod:`iep_train.self_supervision`; needs no labels).
-    self_supervision: bool = False
-    #: The supervised NPT-style reference (reads ground-truth labels; not IEP-GAN).
-    supervised: bool = False
-    checkpoint_every: int = 500
-    log_every: int = 10
-    seed: int = 0
-
-    @property
-    def iterations(self) -> int:
-        return sum(self.stages)
-
-    def stage(self, iteration: int) -> int:
-        """The stage (1, 2 or 3) of a 0-based iteration."""
-        s1, s2, _ = self.stages
-        return 1 if iteration < s1 else 2 if iteration < s1 + s2 else 3
-
-    def to_json(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_json(cls, data: dict) -> TrainConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown config keys: {', '.join(unknown)}")
-        data = dict(data)
-        if "weights" in data:
-            data["weights"] = LossWeights(**data["weights"])
-        for key in ("stages", "betas"):
-            if key in data:
-                data[key] = tuple(data[key])
-        return cls(**data)
-
-
-#: The paper's schedule and rates, and a CPU-sized one: a small network, a larger learning rate
-#: (β1 0 as the paper's) and a short schedule that fits hours on two cores.
-TRAIN_CONFIGS = {
-    "paper": TrainConfig(),
-    "cpu": TrainConfig(model="cpu", stages=(1_500, 1_500, 2_000), lr=2e-4, checkpoint_every=250),
-}
-TRAIN_CONFIGS["cpu-wide"] = replace(TRAIN_CONFIGS["cpu"], model="cpu-wide")
-
-
-def normalise(meshes: np.ndarray) -> tuple[Tensor, float]:
-    """Meshes ``[S, N, 3]`` centred on their bounding-box centres and divided by the set's scale
-    (half its largest extent): the frame the exported model works in. Returns them and the
-    scale."""
-    extent = meshes.max(axis=1) - meshes.min(axis=1)
-    scale = float(extent.max() / 2)
-    centred = (meshes - bounding_box_centre(meshes)) / scale
-    return torch.from_numpy(centred.astype(np.float32)), scale
-
-
-@dataclass
-class Networks:
-    """E, G, D and D_Lap, the EMA of E and G, and the optimisers."""
-
-    encoder: Encoder
-    generator: Generator
-    discriminator: Discriminator
-    dlap: CooccurrenceDiscriminator
-    ema_encoder: AveragedModel
-    ema_generator: AveragedModel
-    g_optimiser: torch.optim.Optimizer
-    d_optimiser: torch.optim.Optimizer
-
-    @classmethod
-    def create(cls, config: TrainConfig, model: ModelConfig, device: torch.device) -> Networks:
-        e, g = Encoder(model).to(device), Generator(model).to(device)
-        d, d_lap = Discriminator(model).to(device), CooccurrenceDiscriminator(model).to(device)
-        ema = partial(_ema_with_warmup, decay=config.ema_decay)
-        kwargs = {"lr": config.lr, "betas": config.betas}
-        return cls(
-            e,
-            g,
-            d,
-            d_lap,
-            AveragedModel(e, avg_fn=ema, use_buffers=True),
-            AveragedModel(g, avg_fn=ema, use_buffers=True),
-            torch.optim.Adam([*e.parameters(), *g.parameters()], **kwargs),
-            torch.optim.Adam([*d.parameters(), *d_lap.parameters()], **kwargs),
-        )
-
-    def modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
-        return {
-            "encoder": self.encoder,
-            "generator": self.generator,
-            "discriminator": self.discriminator,
-            "dlap": self.dlap,
-            "ema_encoder": self.ema_encoder,
-            "ema_generator": self.ema_generator,
-            "g_optimiser": self.g_optimiser,
-            "d_optimiser": self.d_optimiser,
-        }
-
-
-def _ema_with_warmup(average: Tensor, current: Tensor, count: Tensor, decay: float) -> Tensor:
-    """One EMA step whose decay ramps up, ``min(decay, (1 + n) / (10 + n))``, so that an early
-    checkpoint's average is not mostly the random initialisation."""
-    d = min(decay, (1 + float(count)) / (10 + float(count)))
-    return d * average + (1 - d) * current
-
-
-class Distributed:
-    """The process group under ``torchrun`` (one process otherwise): rank, size, and the
-    gradient average that keeps the replicas equal."""
-
-    def __init__(self) -> None:
-        self.size = int(os.environ.get("WORLD_SIZE", "1"))
-        self.rank = int(os.environ.get("RANK", "0"))
-        cuda = torch.cuda.is_available()
-        if cuda:
-            local = int(os.environ.get("LOCAL_RANK", "0"))
-            torch.cuda.set_device(local)
-            self.device = torch.device("cuda", local)
-        else:
-            self.device = torch.device("cpu")
-        if self.size > 1:
-            dist.init_process_group("nccl" if cuda else "gloo")
-
-    @property
-    def main(self) -> bool:
-        return self.rank == 0
-
-    def average_gradients(self, parameters: Iterable[nn.Parameter]) -> None:
-        if self.size == 1:
-            return
-        for p in parameters:
-            if p.grad is not None:
-                dist.all_reduce(p.grad)
-                p.grad /= self.size
-
-    def broadcast(self, modules: Iterable[nn.Module]) -> None:
-        """Rank 0's parameters and buffers to every process."""
-        if self.size == 1:
-            return
-        for module in modules:
-            for t in module.state_dict().values():
-                dist.broadcast(t, 0)
-
-    def gather(self, obj: object) -> list:
-        if self.size == 1:
-            return [obj]
-        out: list = [None] * self.size
-        dist.all_gather_object(out, obj)
-        return out
-
-    def check_in_sync(self, module: nn.Module, name: str) -> None:
-        """Raises if the replicas of ``module`` have drifted apart."""
-        total = float(sum(p.double().sum() for p in module.state_dict().values()))
-        sums = self.gather(total)
-        if any(s != sums[0] for s in sums):
-            raise RuntimeError(f"{name}: replicas differ across processes: {sums}")
-
-    def close(self) -> None:
-        if self.size > 1:
-            dist.destroy_process_group()
-
-
-class Batches:
-    """Random pose / shape source batches from the training meshes (and, for the supervised
-    reference, the ground-truth pairs), from a seeded numpy generator."""
-
-    def __init__(self, data: Path, config: TrainConfig, rank: int, device: torch.device) -> None:
-        dataset = SyntheticBodies(data, "train", labels=config.supervised)
-        self.faces = dataset.faces
-        self.meshes_raw = np.stack([dataset.vertices(i) for i in range(len(dataset))])
-        meshes, self.scale = normalise(self.meshes_raw)
-        self.meshes = meshes.to(device)
-        self.rng = np.random.default_rng([config.seed, rank])
-        self.batch_size = config.batch_size
-        self.pairs: dict[tuple[int, str], int] = {}
-        if config.supervised:
-            self.subjects, self.poses = dataset.subjects, dataset.poses
-            self.pairs = {
-                (s, p): i
-                for i, (s, p) in enumerate(zip(dataset.subjects, dataset.poses, strict=True))
-            }
-
-    def __iter__(self) -> Iterator[tuple[Tensor, Tensor, Tensor | None]]:
-        while True:
-            yield self.draw()
-
-    def shuffled_subset(self, pose: Tensor) -> Tensor:
-        """The pose sources' vertices in one random order, a random half to all of them."""
-        n = pose.shape[1]
-        keep = int(self.rng.integers(n // 2, n + 1))
-        return pose[:, torch.from_numpy(self.rng.permutation(n)[:keep]).to(pose.device)]
-
-    def draw(self) -> tuple[Tensor, Tensor, Tensor | None]:
-        """Pose sources, shape sources and (supervised only) ground truth ``[B, N, 3]``."""
-        n = len(self.meshes)
-        if not self.pairs:
-            a = self.rng.integers(0, n, self.batch_size)
-            b = self.rng.integers(0, n, self.batch_size)
-            return self.meshes[a], self.meshes[b], None
-        a, b, y = [], [], []
-        while len(a) < self.batch_size:
-            i, j = (int(k) for k in self.rng.integers(0, n, 2))
-            target = self.pairs.get((self.subjects[j], self.poses[i]))
-            if target is not None:
-                a.append(i), b.append(j), y.append(target)
-        return self.meshes[a], self.meshes[b], self.meshes[y]
-
-
-class Profile:
-    """Wall time spent in each part of the iterations, summed (``--profile`` prints it)."""
-
-    def __init__(self) -> None:
-        self.seconds: dict[str, float] = defaultdict(float)
-
-    @contextmanager
-    def part(self, name: str) -> Iterator[None]:
-        start = time.perf_counter()
-        try:
-            yield
-        finally:
-            self.seconds[name] += time.perf_counter() - start
-
-    def table(self, iterations: int) -> str:
-        """Milliseconds per iteration of each part and its share of the whole iteration (the
-        part named ``iteration``); the rest is the networks' forward passes and the losses."""
-        whole = self.seconds["iteration"]
-        parts = {k: v for k, v in self.seconds.items() if k != "iteration"}
-        parts["forward passes and losses (the rest)"] = whole - sum(parts.values())
-        lines = [f"{'part':<40}{'ms / iteration':>16}{'share':>8}"]
-        for name, seconds in parts.items():
-            lines.append(f"{name:<40}{1000 * seconds / iterations:>16.1f}{seconds / whole:>8.0%}")
-        lines.append(f"{'one iteration':<40}{1000 * whole / iterations:>16.1f}{1:>8.0%}")
-        return "\n".join(lines)
 
 
 @dataclass(frozen=True)
@@ -408,9 +110,8 @@ class Trainer:
         state = self.state()
         path = self.run / "checkpoint.pt"
         if self.group.main:
-            tmp = path.with_name(path.name + ".tmp")
-            torch.save(state, tmp)
-            tmp.replace(path)
+            with atomic_path(path) as tmp:
+                torch.save(state, tmp)
         return path
 
     def load(self, path: Path) -> None:
@@ -600,10 +301,15 @@ class Trainer:
         """Trains to the end of the schedule (or to iteration ``stop_at``, or until ``budget_s``
         seconds have passed: every process stops at the same iteration), checkpointing every
         ``checkpoint_every`` iterations, at the end, and on Ctrl-C or SIGTERM."""
-        from torch.utils.tensorboard import SummaryWriter
-
         end = min(self.config.iterations, stop_at or self.config.iterations)
-        writer = SummaryWriter(self.run / "tensorboard") if self.group.main else None
+        writer = None
+        if self.group.main:
+            try:
+                from torch.utils.tensorboard import SummaryWriter
+
+                writer = SummaryWriter(self.run / "tensorboard")
+            except ImportError:  # a machine whose torch came alone (scripts/train-gpu.sh)
+                print("tensorboard is not installed: no scalars are written", file=sys.stderr)
         bar = tqdm(
             total=end,
             initial=self.iteration,
@@ -651,131 +357,6 @@ def _interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
-def write_config(run: Path, config: TrainConfig, data: Path) -> None:
-    path = run / "config.json"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps({"data": str(data), **config.to_json()}, indent=2) + "\n")
-    tmp.replace(path)
-
-
-def read_config(run: Path) -> tuple[TrainConfig, Path]:
-    """A run folder's config and data path."""
-    path = run / "config.json"
-    if not path.exists():
-        raise ValueError(f"{run}: not a run folder (no config.json)")
-    data = json.loads(path.read_text())
-    return TrainConfig.from_json({k: v for k, v in data.items() if k != "data"}), Path(data["data"])
-
-
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
-        prog="python -m iep_train.train",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument(
-        "--config",
-        default="cpu",
-        help=f"a named config ({', '.join(TRAIN_CONFIGS)}) or a config.json",
-    )
-    parser.add_argument(
-        "--data", type=Path, help="a synthetic set (python -m iep_train.data synth)"
-    )
-    parser.add_argument("--out", type=Path, help="the run folder to create")
-    parser.add_argument("--resume", type=Path, metavar="RUN", help="continue a run folder")
-    parser.add_argument(
-        "--stages",
-        type=int,
-        nargs=3,
-        metavar=("S1", "S2", "S3"),
-        help="stage lengths in iterations (with --resume: extend the run)",
-    )
-    parser.add_argument(
-        "--stop-at", type=int, metavar="N", help="stop (with a checkpoint) after iteration N"
-    )
-    parser.add_argument(
-        "--time-budget",
-        type=float,
-        metavar="SECONDS",
-        help="stop (with a checkpoint) once this much wall time has passed; --resume goes on",
-    )
-    parser.add_argument("--seed", type=int)
-    parser.add_argument(
-        "--profile",
-        type=int,
-        metavar="N",
-        help="time N iterations of the last stage in parts, print the table and exit (no run)",
-    )
-    parser.add_argument("--checkpoint-every", type=int)
-    parser.add_argument(
-        "--supervised",
-        action="store_true",
-        help="train the supervised NPT-style reference (reads ground truth)",
-    )
-    parser.add_argument(
-        "--teacher",
-        action="store_true",
-        help="the geometric teacher: the correspondence transfer of each pair as its target",
-    )
-    parser.add_argument(
-        "--self-supervision",
-        action="store_true",
-        help="the ARAP self-supervision: G(E(x), x with its extremities swung) = x",
-    )
-    parser.add_argument("--no-gan", action="store_true", help="without D, D_Lap and GAN terms")
-    parser.add_argument("--no-dlap", action="store_true", help="ablation: without D_Lap")
-    parser.add_argument(
-        "--dlap-patches",
-        action="store_true",
-        help="ablation: D_Lap on four local patches (as first bundled) instead of whole-mesh "
-        "Poisson-disk points",
-    )
-    parser.add_argument("--no-geodesic", action="store_true", help="ablation: no intrinsic loss")
-    parser.add_argument(
-        "--random-seeds",
-        action="store_true",
-        help="ablation: random instead of adaptive geodesic patch seeds",
-    )
-    args = parser.parse_args(argv)
-    if args.profile is not None and args.data is None:
-        parser.error("--profile needs --data")
-    if args.resume is None and args.profile is None and (args.data is None or args.out is None):
-        parser.error("give --data and --out for a new run, or --resume RUN")
-    return args
-
-
-def configure(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path | None]:
-    """The run's config, data and folder (none for ``--profile`` without ``--out``) from the
-    command line."""
-    if args.resume is not None:
-        config, data = read_config(args.resume)
-        run = args.resume
-    else:
-        if args.config in TRAIN_CONFIGS:
-            config = TRAIN_CONFIGS[args.config]
-        else:
-            config = TrainConfig.from_json(json.loads(Path(args.config).read_text()))
-        data, run = args.data, args.out
-        overrides = {
-            "seed": args.seed,
-            "supervised": args.supervised or None,
-            "use_dlap": False if args.no_dlap else None,
-            "use_gan": False if args.no_gan else None,
-            "teacher": args.teacher or None,
-            "self_supervision": args.self_supervision or None,
-            "use_geodesic": False if args.no_geodesic else None,
-            "adaptive_seeds": False if args.random_seeds else None,
-        }
-        config = replace(config, **{k: v for k, v in overrides.items() if v is not None})
-        if args.dlap_patches:
-            config = replace(config, extrinsic_points=None)
-    if args.stages is not None:
-        config = replace(config, stages=tuple(args.stages))
-    if args.checkpoint_every is not None:
-        config = replace(config, checkpoint_every=args.checkpoint_every)
-    return config, Path(data), Path(run) if run is not None else None
-
-
 def profile(config: TrainConfig, data: Path, run: Path, iterations: int) -> str:
     """The per-part time table of ``iterations`` iterations in the config's last stage (so that
     every term it has is on), after one untimed warm-up iteration."""
@@ -790,7 +371,7 @@ def profile(config: TrainConfig, data: Path, run: Path, iterations: int) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    args = parse_args(argv)
+    args = parse_args(argv, __doc__)
     config, data, run = configure(args)
     if args.profile is not None:
         with tempfile.TemporaryDirectory(prefix="iep-profile-") as scratch:

@@ -1,5 +1,5 @@
-"""``python -m iep_train.data``: generate the synthetic set, rebuild a topology's mapping
-file, or write the bundled sample meshes."""
+"""``python -m iep_train.data``: generate the synthetic set, pack a split into one ``.npz``,
+rebuild a topology's mapping file, or write the bundled sample meshes."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from dataclasses import fields
 from pathlib import Path
 
 from iep_train.data.bodies import TOPOLOGIES, SubjectRanges, build_topology, save_topology
+from iep_train.data.loaders import SyntheticBodies, pack
 from iep_train.data.synth import SynthConfig, generate, write_samples
 
 
@@ -36,6 +37,10 @@ def main() -> None:
             default=field.default,
             help=f"anny {field.name} range in [0, 1] (default: %(default)s)",
         )
+    packer = commands.add_parser("pack", help="one split of a synthetic set as one .npz")
+    packer.add_argument("--data", type=Path, required=True, help="a synthetic set")
+    packer.add_argument("--split", default="train")
+    packer.add_argument("--out", type=Path, required=True, help="the .npz to write")
     topo = commands.add_parser("topology", help="rebuild a fixed topology's mapping file")
     topo.add_argument("name", choices=sorted(TOPOLOGIES))
     samples = commands.add_parser("samples", help="write the viewer's a.obj and b.obj")
@@ -61,6 +66,10 @@ def main() -> None:
             f"{dataset['vertices']} vertices ({counts}); {size / 1e6:.1f} MB; "
             f"{time.perf_counter() - start:.1f} s; preview {args.out / 'preview.png'}"
         )
+    elif args.command == "pack":
+        dataset = SyntheticBodies(args.data, args.split)
+        path = pack(dataset, args.out)
+        print(f"{path}: {len(dataset)} meshes, {path.stat().st_size / 1e6:.1f} MB")
     elif args.command == "topology":
         path = save_topology(build_topology(args.name))
         print(f"{path} ({time.perf_counter() - start:.1f} s)")

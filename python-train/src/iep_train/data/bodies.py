@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from iep_train.atomic import atomic_path
 from iep_train.data.poses import Pose
 
 REPO = Path(__file__).resolve().parents[4]
@@ -174,12 +175,11 @@ def save_topology(t: Topology) -> Path:
     """Write a topology's mapping file (atomically) where :func:`topology` reads it."""
     TOPOLOGY_DIR.mkdir(parents=True, exist_ok=True)
     path = TOPOLOGY_DIR / f"anny_{t.name}.npz"
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(
-        tmp,
-        faces=t.faces.astype(np.int32),
-        triangles=t.triangles.astype(np.int32),
-        weights=t.weights.astype(np.float32),
-    )
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        np.savez_compressed(
+            tmp,
+            faces=t.faces.astype(np.int32),
+            triangles=t.triangles.astype(np.int32),
+            weights=t.weights.astype(np.float32),
+        )
     return path

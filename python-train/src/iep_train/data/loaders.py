@@ -3,6 +3,8 @@
 loaded) and ``name``. Every dataset holds meshes of one topology.
 
 - :class:`SyntheticBodies`: a set made by :mod:`iep_train.data.synth`.
+- :class:`PackedMeshes`: one split of a set in a single ``.npz`` (:func:`pack`), for machines
+  that get the data as one file (``scripts/train-gpu.sh``).
 - :class:`Faust`: ``tr_reg_XXX.ply`` (subject = i // 10, pose = i % 10).
 - :class:`Dfaust`: ``registrations_m.hdf5`` / ``registrations_f.hdf5``, one dataset per
   ``<subject>_<sequence>`` of shape vertices × 3 × frames.
@@ -24,6 +26,8 @@ import iep_geom
 import numpy as np
 import torch
 from torch.utils.data import Dataset
+
+from iep_train.atomic import atomic_path
 
 
 def check_mesh(v: np.ndarray, f: np.ndarray, origin: str) -> None:
@@ -131,6 +135,61 @@ class SyntheticBodies(_InMemory):
             poses = [truth[f]["pose"] for f in files]
         meshes, faces = _load_same_topology([root / f for f in files])
         super().__init__(meshes, faces, files, subjects, poses)
+
+
+#: Bumped when the arrays of a packed set change.
+PACKED_FORMAT = 1
+
+
+def pack(dataset: MeshDataset, out: Path) -> Path:
+    """Writes ``dataset``'s meshes to one ``.npz`` (``vertices`` float32 ``[S, N, 3]``,
+    ``faces``, ``names``, ``format``), atomically; no labels travel."""
+    vertices = np.stack([dataset.vertices(i) for i in range(len(dataset))]).astype(np.float32)
+    with atomic_path(Path(out)) as tmp:
+        np.savez(
+            tmp,
+            format=PACKED_FORMAT,
+            vertices=vertices,
+            faces=dataset.faces,
+            names=np.array(dataset.names),
+        )
+    return Path(out)
+
+
+class PackedMeshes(_InMemory):
+    """A set written by :func:`pack`: meshes of one topology, no labels."""
+
+    def __init__(self, path: Path) -> None:
+        path = Path(path)
+        try:
+            data = np.load(path)
+            found = set(data.files)
+        except (OSError, ValueError) as e:
+            raise ValueError(f"{path}: not a packed mesh set ({e})") from e
+        missing = {"format", "vertices", "faces", "names"} - found
+        if missing:
+            raise ValueError(f"{path}: not a packed mesh set (no {', '.join(sorted(missing))})")
+        if int(data["format"]) != PACKED_FORMAT:
+            raise ValueError(
+                f"{path}: packed format {int(data['format'])}, expected {PACKED_FORMAT}"
+            )
+        vertices, faces = data["vertices"], data["faces"].astype(np.int64)
+        if vertices.ndim != 3 or vertices.shape[2] != 3 or len(vertices) != len(data["names"]):
+            raise ValueError(f"{path}: vertices of shape {vertices.shape}, expected [S, N, 3]")
+        check_mesh(vertices[0], faces, f"{path}: {data['names'][0]}")
+        names = [str(n) for n in data["names"]]
+        super().__init__(list(vertices), faces, names, [-1] * len(names), [""] * len(names))
+
+
+def training_set(data: Path, labels: bool = False) -> MeshDataset:
+    """The training meshes of ``data``: a packed ``.npz`` or a synthetic set's ``train`` split
+    (``labels`` only from the latter)."""
+    data = Path(data)
+    if data.suffix == ".npz":
+        if labels:
+            raise ValueError(f"{data}: a packed set carries no labels; give the synthetic set")
+        return PackedMeshes(data)
+    return SyntheticBodies(data, "train", labels=labels)
 
 
 class Faust(_InMemory):

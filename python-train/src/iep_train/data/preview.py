@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from iep_train.atomic import atomic_path
 from iep_train.data import bounding_box_centre
 
 
@@ -46,9 +47,7 @@ def render_grid(
         ax.set_axis_off()
         ax.set_title(title, fontsize=8)
     fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=80)
+    with atomic_path(Path(path)) as tmp:
+        fig.savefig(tmp, dpi=80)
     plt.close(fig)
-    tmp.replace(path)
-    return path
+    return Path(path)

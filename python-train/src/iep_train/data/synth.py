@@ -24,6 +24,7 @@ import iep_geom
 import numpy as np
 from tqdm import tqdm
 
+from iep_train.atomic import write_text
 from iep_train.data.bodies import (
     Subject,
     SubjectRanges,
@@ -65,12 +66,6 @@ def pose_family(name: str) -> str:
 def _held_out(items: list[str], fraction: float, rng: np.random.Generator) -> set[str]:
     count = min(len(items) - 1, max(1, round(fraction * len(items)))) if len(items) > 1 else 0
     return {items[i] for i in rng.permutation(len(items))[:count]}
-
-
-def _write_json(path: Path, data: object) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    tmp.replace(path)
 
 
 def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
@@ -133,8 +128,8 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
         ],
         "meshes": meshes,
     }
-    _write_json(root / "dataset.json", dataset)
-    _write_json(root / "ground_truth.json", ground_truth)
+    write_text(root / "dataset.json", json.dumps(dataset, indent=1))
+    write_text(root / "ground_truth.json", json.dumps(ground_truth, indent=1))
 
     sample = meshes[:: max(1, len(meshes) // config.preview_count)][: config.preview_count]
     render_grid(

@@ -1,0 +1,71 @@
+"""Training batches: the training meshes in the model's frame and random pose / shape source
+pairs drawn from them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from iep_train.config import TrainConfig
+from iep_train.data import bounding_box_centre
+from iep_train.data.loaders import training_set
+
+
+def normalisation_scale(meshes: np.ndarray) -> float:
+    """The model's scale for meshes ``[S, N, 3]``: half the set's largest bounding-box extent."""
+    extent = meshes.max(axis=1) - meshes.min(axis=1)
+    return float(extent.max() / 2)
+
+
+def normalise(meshes: np.ndarray) -> tuple[Tensor, float]:
+    """Meshes ``[S, N, 3]`` centred on their bounding-box centres and divided by the set's scale
+    (half its largest extent): the frame the exported model works in. Returns them and the
+    scale."""
+    scale = normalisation_scale(meshes)
+    centred = (meshes - bounding_box_centre(meshes)) / scale
+    return torch.from_numpy(centred.astype(np.float32)), scale
+
+
+class Batches:
+    """Random pose / shape source batches from the training meshes (and, for the supervised
+    reference, the ground-truth pairs), from a seeded numpy generator."""
+
+    def __init__(self, data: Path, config: TrainConfig, rank: int, device: torch.device) -> None:
+        dataset = training_set(data, labels=config.supervised)
+        self.faces = dataset.faces
+        self.meshes_raw = np.stack([dataset.vertices(i) for i in range(len(dataset))])
+        meshes, self.scale = normalise(self.meshes_raw)
+        self.meshes = meshes.to(device)
+        self.rng = np.random.default_rng([config.seed, rank])
+        self.batch_size = config.batch_size
+        self.pairs: dict[tuple[int, str], int] = {}
+        if config.supervised:
+            self.subjects, self.poses = dataset.subjects, dataset.poses
+            self.pairs = {
+                (s, p): i
+                for i, (s, p) in enumerate(zip(dataset.subjects, dataset.poses, strict=True))
+            }
+
+    def shuffled_subset(self, pose: Tensor) -> Tensor:
+        """The pose sources' vertices in one random order, a random half to all of them."""
+        n = pose.shape[1]
+        keep = int(self.rng.integers(n // 2, n + 1))
+        return pose[:, torch.from_numpy(self.rng.permutation(n)[:keep]).to(pose.device)]
+
+    def draw(self) -> tuple[Tensor, Tensor, Tensor | None]:
+        """Pose sources, shape sources and (supervised only) ground truth ``[B, N, 3]``."""
+        n = len(self.meshes)
+        if not self.pairs:
+            a = self.rng.integers(0, n, self.batch_size)
+            b = self.rng.integers(0, n, self.batch_size)
+            return self.meshes[a], self.meshes[b], None
+        a, b, y = [], [], []
+        while len(a) < self.batch_size:
+            i, j = (int(k) for k in self.rng.integers(0, n, 2))
+            target = self.pairs.get((self.subjects[j], self.poses[i]))
+            if target is not None:
+                a.append(i), b.append(j), y.append(target)
+        return self.meshes[a], self.meshes[b], self.meshes[y]
