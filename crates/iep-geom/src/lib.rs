@@ -22,6 +22,7 @@
 
 pub mod arap;
 pub mod error;
+pub mod fs;
 pub mod geodesic;
 pub mod io;
 pub mod laplacian;

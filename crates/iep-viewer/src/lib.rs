@@ -31,10 +31,10 @@ pub mod views;
 
 use std::path::Path;
 
-/// Writes a PNG atomically (see [`iep_geom::io::write_atomically`]): an existing file is never
+/// Writes a PNG atomically (see [`iep_geom::fs::write_atomically`]): an existing file is never
 /// left half-written.
 pub fn save_png(path: &Path, image: &image::RgbaImage) -> iep_geom::Result<()> {
-    iep_geom::io::write_atomically(path, |out| {
+    iep_geom::fs::write_atomically(path, |out| {
         image
             .write_to(out, image::ImageFormat::Png)
             .map_err(std::io::Error::other)

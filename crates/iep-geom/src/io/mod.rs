@@ -2,14 +2,14 @@
 //!
 //! Vertex order is kept exactly as in the file, unreferenced vertices included: across meshes
 //! of one topology, vertex `i` is the correspondence. Writes are atomic (a temporary file in
-//! the same folder, then a rename), so an interrupted write never leaves half a mesh.
+//! the same folder, then a rename: [`crate::fs::write_atomically`]), so an interrupted write
+//! never leaves half a mesh.
 
 mod obj;
 mod ply;
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 pub use obj::{read_obj, write_obj};
 pub use ply::{PlyEncoding, read_ply, write_ply};
@@ -73,7 +73,7 @@ impl MeshFormat {
     }
 }
 
-fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> GeomError + '_ {
+pub(crate) fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> GeomError + '_ {
     move |error| GeomError::Io {
         path: path.to_path_buf(),
         error,
@@ -84,48 +84,14 @@ fn open(path: &Path) -> Result<File> {
     File::open(path).map_err(io_error(path))
 }
 
-/// Writes through `body` into a temporary file beside `path`, then renames it over `path`, so
-/// that an existing file is never left half-written: a failed write keeps it as it was. The
-/// result gets the permissions of the file it replaces, or 0644 for a new one. Errors name
-/// `path`.
-///
-/// ```
-/// use std::io::Write;
-/// let dir = tempfile::tempdir().unwrap();
-/// let path = dir.path().join("note.txt");
-/// iep_geom::io::write_atomically(&path, |out| out.write_all(b"hello")).unwrap();
-/// assert_eq!(std::fs::read(&path).unwrap(), b"hello");
-/// ```
-pub fn write_atomically(
-    path: &Path,
-    body: impl FnOnce(&mut BufWriter<&mut File>) -> std::io::Result<()>,
-) -> Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let mut temp = tempfile::NamedTempFile::new_in(&dir).map_err(io_error(path))?;
-    {
-        let mut out = BufWriter::new(temp.as_file_mut());
-        body(&mut out).map_err(io_error(path))?;
-        out.flush().map_err(io_error(path))?;
-    }
-    // A temporary file is private (0600); the result gets the permissions of the file it
-    // replaces, or the usual 0644 for a new one.
-    let permissions = match std::fs::metadata(path) {
-        Ok(existing) => existing.permissions(),
-        Err(_) => std::os::unix::fs::PermissionsExt::from_mode(0o644),
-    };
-    temp.as_file()
-        .set_permissions(permissions)
-        .map_err(io_error(path))?;
-    temp.as_file().sync_all().map_err(io_error(path))?;
-    temp.persist(path).map_err(|e| io_error(path)(e.error))?;
-    Ok(())
-}
-
 fn origin(path: &Path) -> String {
     path.display().to_string()
+}
+
+/// The triangles of a polygon's corners, as a fan around the first corner: the one
+/// triangulation both readers use.
+fn fan<T: Copy>(corners: &[T]) -> impl Iterator<Item = [T; 3]> + '_ {
+    (1..corners.len().saturating_sub(1)).map(|i| [corners[0], corners[i], corners[i + 1]])
 }
 
 #[cfg(test)]
@@ -156,31 +122,5 @@ mod tests {
             err.to_string().contains("/nonexistent/dir/out.obj"),
             "{err}"
         );
-    }
-
-    #[test]
-    fn written_files_are_readable_and_keep_replaced_permissions() {
-        use std::os::unix::fs::PermissionsExt;
-        let dir = tempfile::tempdir().unwrap();
-        let mesh = crate::primitives::grid(1, 1, 1.0);
-        let path = dir.path().join("new.obj");
-        save_mesh(&path, &mesh).unwrap();
-        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
-        assert_eq!(mode(&path), 0o644);
-        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o640)).unwrap();
-        save_mesh(&path, &mesh).unwrap();
-        assert_eq!(mode(&path), 0o640);
-    }
-
-    #[test]
-    fn failed_write_keeps_the_previous_file() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("keep.obj");
-        std::fs::write(&path, "previous").unwrap();
-        let err = write_atomically(&path, |_| Err(std::io::Error::other("disk full")));
-        assert!(err.is_err());
-        assert_eq!(std::fs::read_to_string(&path).unwrap(), "previous");
-        // No temporary file is left behind.
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 }

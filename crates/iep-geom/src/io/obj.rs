@@ -9,8 +9,9 @@ use std::path::Path;
 
 use glam::Vec3;
 
-use super::{open, origin, write_atomically};
-use crate::error::{GeomError, Result};
+use super::{fan, open, origin};
+use crate::error::{GeomError, MeshProblem, Result};
+use crate::fs::write_atomically;
 use crate::mesh::Mesh;
 
 /// Reads an OBJ file: `v x y z` lines in order (extra components such as `w` or colours are
@@ -18,14 +19,15 @@ use crate::mesh::Mesh;
 /// `i/t`, `i//n`, `i/t/n`. Polygons of more than three corners are split as fans. Normals,
 /// texture coordinates, groups, materials, points and lines are ignored.
 ///
-/// Errors name the file and the line: an unparsable number, a face with fewer than three
-/// corners, an index of 0 or one past the vertex list.
+/// Errors name the file and the line: an unparsable number or a face with fewer than three
+/// corners is a [`GeomError::Parse`]; a corner that names no vertex (index 0, one past the
+/// vertex list, a relative index before the first vertex) is, as in every reader, a
+/// [`GeomError::InvalidMesh`] with [`MeshProblem::FaceIndexOutOfRange`] (the face counted in
+/// `f` lines, the vertex from 0), its origin the file and line.
 pub fn read_obj(path: &Path) -> Result<Mesh> {
     let reader = BufReader::new(open(path)?);
     let mut positions = Vec::new();
-    let mut faces: Vec<[u32; 3]> = Vec::new();
-    // The line of each face, so that an out-of-range index found at the end can be located.
-    let mut face_lines: Vec<usize> = Vec::new();
+    let mut polygons: Vec<Polygon> = Vec::new();
     let mut corners: Vec<i64> = Vec::new();
 
     for (number, line) in reader.lines().enumerate() {
@@ -58,18 +60,13 @@ pub fn read_obj(path: &Path) -> Result<Mesh> {
                     let index: i64 = index_text.parse().map_err(|_| {
                         parse_error(format!("cannot parse {token:?} as a face corner"))
                     })?;
-                    let resolved = match index {
-                        0 => return Err(parse_error("face index 0 (OBJ counts from 1)".into())),
+                    // 1-based, or relative to the vertices defined so far when negative; 0
+                    // names no vertex (it is the 0-based −1).
+                    corners.push(match index {
                         i if i > 0 => i - 1,
-                        i => positions.len() as i64 + i,
-                    };
-                    if resolved < 0 || resolved > i64::from(u32::MAX) {
-                        return Err(parse_error(format!(
-                            "face index {index} does not name a vertex ({} defined so far)",
-                            positions.len()
-                        )));
-                    }
-                    corners.push(resolved);
+                        i if i < 0 => positions.len() as i64 + i,
+                        _ => -1,
+                    });
                 }
                 if corners.len() < 3 {
                     return Err(parse_error(format!(
@@ -77,32 +74,42 @@ pub fn read_obj(path: &Path) -> Result<Mesh> {
                         corners.len()
                     )));
                 }
-                for i in 1..corners.len() - 1 {
-                    faces.push([corners[0], corners[i], corners[i + 1]].map(|c| c as u32));
-                    face_lines.push(line_no);
-                }
+                polygons.push(Polygon {
+                    line: line_no,
+                    corners: corners.clone(),
+                });
             }
             _ => {}
         }
     }
 
-    if let Some((face, bad)) = faces.iter().enumerate().find_map(|(f, corners)| {
-        corners
+    // Checked once every vertex is known: a face may name a vertex defined after it.
+    let mut faces = Vec::with_capacity(polygons.len());
+    for (face, polygon) in polygons.iter().enumerate() {
+        if let Some(&index) = polygon
+            .corners
             .iter()
-            .find(|&&c| c as usize >= positions.len())
-            .map(|&c| (f, c))
-    }) {
-        return Err(GeomError::Parse {
-            path: path.to_path_buf(),
-            line: face_lines[face],
-            message: format!(
-                "face refers to vertex {} but the file has {} vertices",
-                bad as u64 + 1,
-                positions.len()
-            ),
-        });
+            .find(|&&c| c < 0 || c as usize >= positions.len())
+        {
+            return Err(GeomError::InvalidMesh {
+                origin: format!("{}, line {}", origin(path), polygon.line),
+                problem: MeshProblem::FaceIndexOutOfRange {
+                    face,
+                    index,
+                    vertex_count: positions.len(),
+                },
+            });
+        }
+        let corners: Vec<u32> = polygon.corners.iter().map(|&c| c as u32).collect();
+        faces.extend(fan(&corners));
     }
     Mesh::from_parts(positions, faces, &origin(path))
+}
+
+/// An `f` line: where it is, and its corners as 0-based indices (not yet checked).
+struct Polygon {
+    line: usize,
+    corners: Vec<i64>,
 }
 
 /// Writes positions and faces as OBJ (1-based indices, shortest round-trip decimals),
@@ -128,7 +135,6 @@ pub fn write_obj(path: &Path, mesh: &Mesh) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::error::MeshProblem;
 
     fn read_text(text: &str) -> Result<Mesh> {
         let dir = tempfile::tempdir().unwrap();
@@ -183,20 +189,32 @@ mod tests {
         assert!(message.contains("three corners"), "{message}");
     }
 
+    /// The origin and the problem of an out-of-range corner.
+    fn out_of_range(err: GeomError) -> (String, MeshProblem) {
+        match err {
+            GeomError::InvalidMesh { origin, problem } => (origin, problem),
+            other => panic!("expected an invalid-mesh error, got {other:?}"),
+        }
+    }
+
     #[test]
-    fn out_of_range_index_names_the_line() {
-        let (line, message) = parse_error_line(
-            read_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n\nf 1 2 9\n").unwrap_err(),
-        );
-        assert_eq!(line, 6);
-        assert!(
-            message.contains("vertex 9") && message.contains("3 vertices"),
-            "{message}"
-        );
-        let (line, _) = parse_error_line(read_text("v 0 0 0\nf 0 1 1\n").unwrap_err());
-        assert_eq!(line, 2);
-        let (line, _) = parse_error_line(read_text("v 0 0 0\nf -1 -2 -3\n").unwrap_err());
-        assert_eq!(line, 2);
+    fn out_of_range_index_names_the_line_and_face() {
+        let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n\nf 1 2 9\n";
+        let (origin, problem) = out_of_range(read_text(text).unwrap_err());
+        assert!(origin.ends_with("m.obj, line 6"), "{origin}");
+        let expected = |face, index, vertex_count| MeshProblem::FaceIndexOutOfRange {
+            face,
+            index,
+            vertex_count,
+        };
+        assert_eq!(problem, expected(1, 8, 3));
+        // Index 0 (OBJ counts from 1) and a relative index before the first vertex.
+        let (origin, problem) = out_of_range(read_text("v 0 0 0\nf 0 1 1\n").unwrap_err());
+        assert!(origin.ends_with("line 2") && problem == expected(0, -1, 1));
+        let (_, problem) = out_of_range(read_text("v 0 0 0\nf -1 -2 -3\n").unwrap_err());
+        assert_eq!(problem, expected(0, -1, 1));
+        // A face may name a vertex that comes after it.
+        assert!(read_text("f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n").is_ok());
     }
 
     #[test]

@@ -12,8 +12,9 @@ use ply_rs_bw::ply::{
 };
 use ply_rs_bw::writer::Writer;
 
-use super::{open, origin, write_atomically};
+use super::{fan, open, origin};
 use crate::error::{GeomError, MeshProblem, Result};
+use crate::fs::write_atomically;
 use crate::mesh::Mesh;
 
 /// The payload encoding of a written PLY file.
@@ -97,9 +98,8 @@ pub fn read_ply(path: &Path) -> Result<Mesh> {
                 },
             });
         }
-        for i in 1..corners.len() - 1 {
-            faces.push([corners[0], corners[i], corners[i + 1]].map(|c| c as u32));
-        }
+        let corners: Vec<u32> = corners.iter().map(|&c| c as u32).collect();
+        faces.extend(fan(&corners));
     }
     Mesh::from_parts(positions, faces, &origin(path))
 }
