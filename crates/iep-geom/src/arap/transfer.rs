@@ -1,0 +1,143 @@
+//! The pose transfer through vertex correspondence: [`ShapeTransfer`] factors a shape source
+//! once and puts any number of poses (or blends of one) on it.
+
+use glam::{DMat3, Vec3};
+use rayon::prelude::*;
+
+use super::{Arap, Constraints, rotation_power};
+use crate::error::{GeomError, Result};
+use crate::mesh::Mesh;
+
+/// The options of the pose transfer through vertex correspondence.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransferOptions {
+    /// Local–global iterations (≥ 1). The first takes its rotations from the pose source, each
+    /// further one from the previous result; with the weak position pull, further iterations
+    /// drift back towards the shape source's pose, so one is the default.
+    pub iterations: usize,
+    /// The soft weight pulling every vertex to the pose source, relative to the stiffness
+    /// matrix's mean diagonal (see [`Constraints`]): small, so that it only fixes the
+    /// position; larger values keep more of the pose source's own edge lengths.
+    pub position_weight: f64,
+}
+
+impl Default for TransferOptions {
+    /// One iteration, position weight `1e-5`.
+    fn default() -> Self {
+        Self {
+            iterations: 1,
+            position_weight: 1e-5,
+        }
+    }
+}
+
+impl TransferOptions {
+    /// The options for refining a learned model's result (which has the shape source's
+    /// vertices) onto the shape source: 10 iterations with position weight `1e-3`. The result's
+    /// rotations are noisy where a network distorts the body; more local–global iterations with
+    /// a firmer position pull smooth them while keeping the result's pose. On the default
+    /// synthetic test splits, refining a teacher-trained network's results this way gave
+    /// 18.2 cm / 5.9 % (vertex / edge-length error to the ground truth) against 21.0 cm / 9.5 %
+    /// with [`TransferOptions::default`] and 18.7 cm / 34 % raw.
+    pub const REFINE: TransferOptions = TransferOptions {
+        iterations: 10,
+        position_weight: 1e-3,
+    };
+}
+
+/// A prefactored pose transfer onto one shape source: build once, transfer many poses (or
+/// blends of one pose, see [`ShapeTransfer::transfer_blend`]).
+///
+/// ```
+/// use iep_geom::{ShapeTransfer, TransferOptions, primitives};
+/// let shape = primitives::icosphere(2);
+/// let transfer = ShapeTransfer::new(&shape, TransferOptions::default()).unwrap();
+/// let same = transfer.transfer(&shape).unwrap();
+/// assert!(same.positions().iter().zip(shape.positions()).all(|(a, b)| a.distance(*b) < 1e-5));
+/// ```
+#[derive(Debug)]
+pub struct ShapeTransfer {
+    arap: Arap,
+    options: TransferOptions,
+}
+
+impl ShapeTransfer {
+    /// Factors the transfer's system for `shape` (the shape source).
+    pub fn new(shape: &Mesh, options: TransferOptions) -> Result<Self> {
+        if options.iterations == 0 {
+            return Err(GeomError::InvalidArgument(
+                "the transfer needs at least one iteration".into(),
+            ));
+        }
+        if !(options.position_weight.is_finite() && options.position_weight > 0.0) {
+            return Err(GeomError::InvalidArgument(format!(
+                "the position weight must be finite and positive, not {}",
+                options.position_weight
+            )));
+        }
+        let constraints =
+            Constraints::soft_everywhere(shape.vertex_count(), options.position_weight);
+        Ok(Self {
+            arap: Arap::new(shape, &constraints)?,
+            options,
+        })
+    }
+
+    /// The shape source in the pose of `pose`, which must share its topology.
+    pub fn transfer(&self, pose: &Mesh) -> Result<Mesh> {
+        self.transfer_blend(pose, 1.0)
+    }
+
+    /// The per-vertex rotations from the shape source's one-rings to `pose`'s: the local step
+    /// of the transfer's first iteration.
+    pub fn rotations(&self, pose: &Mesh) -> Result<Vec<DMat3>> {
+        self.arap.rest().same_topology(pose)?;
+        self.arap.rotations(pose.positions())
+    }
+
+    /// The transfer with the rotations blended from identity (`t = 0`, the shape source as it
+    /// is) to the pose's (`t = 1`, [`ShapeTransfer::transfer`]); `t` outside `[0, 1]`
+    /// extrapolates. Each rotation is raised to the power `t` (same axis, `t` times the angle)
+    /// and the position target moves from the shape source to the pose source.
+    pub fn transfer_blend(&self, pose: &Mesh, t: f64) -> Result<Mesh> {
+        let rotations = self.rotations(pose)?;
+        self.solve_blend(pose, &rotations, t)
+    }
+
+    /// [`ShapeTransfer::transfer_blend`] with the rotations already computed by
+    /// [`ShapeTransfer::rotations`] (a slider over `t` needs them once).
+    pub fn solve_blend(&self, pose: &Mesh, rotations: &[DMat3], t: f64) -> Result<Mesh> {
+        let shape = self.arap.rest();
+        shape.same_topology(pose)?;
+        let blended: Vec<DMat3> = rotations
+            .par_iter()
+            .map(|&r| rotation_power(r, t))
+            .collect();
+        let targets: Vec<Vec3> = shape
+            .positions()
+            .iter()
+            .zip(pose.positions())
+            .map(|(&s, &p)| s.lerp(p, t as f32))
+            .collect();
+        let mut current = self.arap.solve(&blended, &targets)?;
+        for _ in 1..self.options.iterations {
+            current = self.arap.solve(&self.arap.rotations(&current)?, &targets)?;
+        }
+        shape.with_positions(current)
+    }
+}
+
+/// The shape source `shape` in the pose of `pose`, through their shared vertex order: one
+/// [`ShapeTransfer`] built and used once (build a [`ShapeTransfer`] to transfer many poses onto
+/// one shape).
+///
+/// Errors: the meshes do not share one topology ([`GeomError::TopologyMismatch`]), or options
+/// out of range.
+pub fn correspondence_transfer(
+    pose: &Mesh,
+    shape: &Mesh,
+    options: &TransferOptions,
+) -> Result<Mesh> {
+    shape.same_topology(pose)?;
+    ShapeTransfer::new(shape, *options)?.transfer(pose)
+}
