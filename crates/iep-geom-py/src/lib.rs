@@ -95,7 +95,7 @@ fn connectivity(name: &str) -> PyResult<Connectivity> {
 }
 
 fn vec3_array<'py>(py: Python<'py>, points: &[Vec3]) -> Bound<'py, PyArray2<f32>> {
-    let flat: Vec<f32> = points.iter().flat_map(|p| p.to_array()).collect();
+    let flat: Vec<f32> = points.iter().flat_map(Vec3::to_array).collect();
     Array2::from_shape_vec((points.len(), 3), flat)
         .expect("n × 3")
         .into_pyarray(py)
@@ -267,7 +267,7 @@ fn smoothing_group<'py>(
     let iterations = Array1::from_iter(group.iter().map(|c| i64::from(c.iterations)));
     let flat: Vec<f32> = group
         .iter()
-        .flat_map(|c| c.positions.iter().flat_map(|p| p.to_array()))
+        .flat_map(|c| c.positions.iter().flat_map(Vec3::to_array))
         .collect();
     let copies = Array3::from_shape_vec((count, n, 3), flat).expect("count × n × 3");
     Ok((iterations.into_pyarray(py), copies.into_pyarray(py)))

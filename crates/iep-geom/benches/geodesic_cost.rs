@@ -41,18 +41,18 @@ fn geodesics(c: &mut Criterion) {
         let graph = GeodesicGraph::new(&mesh, connectivity);
         let mode = format!("{connectivity:?}");
         group.bench_function(format!("single_source/{mode}"), |b| {
-            b.iter(|| graph.single_source(0).unwrap())
+            b.iter(|| graph.single_source(0).unwrap());
         });
         let patch = graph.nearest(0, DEFAULT_PATCH_SIZE).unwrap();
         group.bench_function(format!("patch_300x300/{mode}"), |b| {
-            b.iter(|| graph.patch_geodesics(&patch).unwrap())
+            b.iter(|| graph.patch_geodesics(&patch).unwrap());
         });
         let seeds = random_seeds(mesh.vertex_count(), 7);
         group.bench_function(format!("regional_random_4x300/{mode}"), |b| {
-            b.iter(|| graph.regional(&seeds, DEFAULT_PATCH_SIZE).unwrap())
+            b.iter(|| graph.regional(&seeds, DEFAULT_PATCH_SIZE).unwrap());
         });
         group.bench_function(format!("regional_adaptive_4x300/{mode}"), |b| {
-            b.iter(|| regional_adaptive(&mesh, &graph))
+            b.iter(|| regional_adaptive(&mesh, &graph));
         });
     }
     group.finish();
@@ -63,7 +63,7 @@ fn geodesics(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(20));
     let graph = GeodesicGraph::new(&mesh, Connectivity::Edges);
     global.bench_function("all_pairs/Edges", |b| {
-        b.iter(|| graph.all_pairs(DEFAULT_ALL_PAIRS_BUDGET).unwrap())
+        b.iter(|| graph.all_pairs(DEFAULT_ALL_PAIRS_BUDGET).unwrap());
     });
     global.finish();
 }
@@ -72,7 +72,7 @@ fn laplacians(c: &mut Criterion) {
     let mesh = body();
     let mut group = c.benchmark_group("laplacian");
     group.bench_function("topology", |b| {
-        b.iter(|| Mesh::new(mesh.positions().to_vec(), mesh.faces().to_vec()).unwrap())
+        b.iter(|| Mesh::new(mesh.positions().to_vec(), mesh.faces().to_vec()).unwrap());
     });
     group.bench_function("uniform", |b| b.iter(|| uniform_laplacian(&mesh)));
     group.bench_function("cotangent", |b| b.iter(|| cotan_laplacian(&mesh)));

@@ -28,19 +28,19 @@ fn transfer(c: &mut Criterion) {
         let prefactored = ShapeTransfer::new(&shape, options).unwrap();
         let rotations = prefactored.rotations(&pose).unwrap();
         group.bench_function("factorisation reused", |b| {
-            b.iter(|| run(&|| drop(prefactored.transfer(&pose).unwrap())))
+            b.iter(|| run(&|| drop(prefactored.transfer(&pose).unwrap())));
         });
         group.bench_function("factorisation included", |b| {
-            b.iter(|| run(&|| drop(correspondence_transfer(&pose, &shape, &options).unwrap())))
+            b.iter(|| run(&|| drop(correspondence_transfer(&pose, &shape, &options).unwrap())));
         });
         group.bench_function("factorisation alone", |b| {
-            b.iter(|| run(&|| drop(ShapeTransfer::new(&shape, options).unwrap())))
+            b.iter(|| run(&|| drop(ShapeTransfer::new(&shape, options).unwrap())));
         });
         group.bench_function("local step (rotations)", |b| {
-            b.iter(|| run(&|| drop(prefactored.rotations(&pose).unwrap())))
+            b.iter(|| run(&|| drop(prefactored.rotations(&pose).unwrap())));
         });
         group.bench_function("global step (solve)", |b| {
-            b.iter(|| run(&|| drop(prefactored.solve_blend(&pose, &rotations, 1.0).unwrap())))
+            b.iter(|| run(&|| drop(prefactored.solve_blend(&pose, &rotations, 1.0).unwrap())));
         });
         group.finish();
     }

@@ -68,7 +68,8 @@ pub fn cotan_weights(mesh: &Mesh) -> Vec<f64> {
         for apex in 0..3 {
             let (i, j) = ((apex + 1) % 3, (apex + 2) % 3);
             let (u, v) = (corners[i] - corners[apex], corners[j] - corners[apex]);
-            weights[edge_index(topology, face[i], face[j])] += u.dot(v) / twice_area / 2.0;
+            let edge = topology.edge_index(face[i], face[j]);
+            weights[edge.expect("face edges are in the topology")] += u.dot(v) / twice_area / 2.0;
         }
     }
     weights
@@ -95,15 +96,6 @@ pub fn mass_matrix(mesh: &Mesh) -> CsMat<f64> {
         }
     }
     CsMat::new((n, n), (0..=n).collect(), (0..n).collect(), mass)
-}
-
-/// The index in [`Topology::edges`] of the edge `a`–`b` (which must exist).
-fn edge_index(topology: &Topology, a: u32, b: u32) -> usize {
-    let row = topology.neighbors(a as usize);
-    let slot = row
-        .binary_search(&b)
-        .expect("face edges are in the topology");
-    topology.neighbor_edges(a as usize)[slot] as usize
 }
 
 /// The Laplacian with off-diagonal `w_e` on both entries of each edge `e` and `-Σ w` on the

@@ -153,11 +153,27 @@ impl Mesh {
 
     /// Length of every edge, in the order of [`Topology::edges`].
     pub fn edge_lengths(&self) -> Vec<f32> {
-        self.topology
-            .edges()
-            .iter()
-            .map(|&[a, b]| self.positions[a as usize].distance(self.positions[b as usize]))
-            .collect()
+        link_lengths(&self.positions, self.topology.edges())
+    }
+
+    /// Area-weighted vertex normals: each vertex's sum of its faces' cross products (twice
+    /// their areas along their normals), normalised; +Z where that sum vanishes.
+    ///
+    /// ```
+    /// let grid = iep_geom::primitives::grid(2, 2, 1.0);
+    /// assert!(grid.vertex_normals().iter().all(|n| (n.z - 1.0).abs() < 1e-6));
+    /// ```
+    pub fn vertex_normals(&self) -> Vec<Vec3> {
+        let p = &self.positions;
+        let mut normals = vec![Vec3::ZERO; p.len()];
+        for f in self.faces() {
+            let [a, b, c] = f.map(|i| p[i as usize]);
+            let n = (b - a).cross(c - a);
+            for &i in f {
+                normals[i as usize] += n;
+            }
+        }
+        normals.iter().map(|n| n.normalize_or(Vec3::Z)).collect()
     }
 
     /// The axis-aligned bounding box `(min, max)`.
@@ -211,11 +227,8 @@ impl Mesh {
                 if u == v {
                     continue;
                 }
-                let row = self.topology.neighbors(u as usize);
-                let slot = row
-                    .binary_search(&v)
-                    .expect("face edges are in the topology");
-                faces_per_edge[self.topology.neighbor_edges(u as usize)[slot] as usize] += 1;
+                let edge = self.topology.edge_index(u, v);
+                faces_per_edge[edge.expect("face edges are in the topology")] += 1;
             }
         }
         let non_manifold_edges = faces_per_edge
@@ -234,6 +247,20 @@ impl Mesh {
             components: self.topology.component_count(),
         }
     }
+}
+
+/// The Euclidean length of each link `[a, b]` between `points`.
+///
+/// ```
+/// use iep_geom::glam::Vec3;
+/// let p = [Vec3::ZERO, Vec3::X, Vec3::new(0.0, 2.0, 0.0)];
+/// assert_eq!(iep_geom::mesh::link_lengths(&p, &[[0, 1], [1, 2]]), [1.0, 5f32.sqrt()]);
+/// ```
+pub fn link_lengths(points: &[Vec3], links: &[[u32; 2]]) -> Vec<f32> {
+    links
+        .iter()
+        .map(|&[a, b]| points[a as usize].distance(points[b as usize]))
+        .collect()
 }
 
 /// The axis-aligned bounding box `(min, max)` of a point set (`(+inf, -inf)` when empty).
@@ -270,6 +297,34 @@ fn check_finite(positions: &[Vec3]) -> std::result::Result<(), MeshProblem> {
 mod tests {
     use super::*;
     use crate::primitives;
+
+    #[test]
+    fn vertex_normals_are_the_sphere_radii_and_weigh_faces_by_area() {
+        // On a sphere the normal is the unit radius, to the mesh's resolution.
+        let sphere = primitives::icosphere(3);
+        for (p, n) in sphere.positions().iter().zip(sphere.vertex_normals()) {
+            assert!(n.angle_between(p.normalize()) < 0.02, "{p} {n}");
+        }
+        // Two faces meet at vertex 0 at a right angle: a large one in z = 0 and a small one
+        // in x = 0; the normal leans towards the large face's normal by the ratio of areas.
+        let mesh = Mesh::new(
+            vec![
+                Vec3::ZERO,
+                Vec3::new(2.0, 0.0, 0.0),
+                Vec3::new(0.0, 2.0, 0.0),
+                Vec3::new(0.0, 0.0, 1.0),
+                Vec3::new(0.0, 1.0, 0.0),
+            ],
+            vec![[0, 1, 2], [0, 3, 4]],
+        )
+        .unwrap();
+        let n = mesh.vertex_normals()[0];
+        // Areas 2 and 1/2: cross products (0, 0, 4) and (−1, 0, 0), twice each area.
+        assert!(
+            n.distance(Vec3::new(-1.0, 0.0, 4.0).normalize()) < 1e-6,
+            "{n}"
+        );
+    }
 
     #[test]
     fn nan_coordinate_is_named() {

@@ -222,7 +222,7 @@ mod tests {
 
     #[test]
     fn edge_length_error_ignores_rigid_motions_and_sees_a_stretch() {
-        let sphere = crate::primitives::icosphere(2);
+        let sphere = primitives::icosphere(2);
         let turn = glam::Quat::from_rotation_x(0.9);
         let moved = sphere
             .with_positions(
@@ -246,7 +246,7 @@ mod tests {
             .unwrap();
         let error = edge_length_error(&stretched, &sphere).unwrap();
         assert!(error > 0.02 && error < 0.1, "{error}");
-        let other = crate::primitives::icosphere(1);
+        let other = primitives::icosphere(1);
         assert!(matches!(
             edge_length_error(&other, &sphere),
             Err(GeomError::TopologyMismatch(_))

@@ -7,6 +7,48 @@ use std::sync::OnceLock;
 
 use crate::error::MeshProblem;
 
+/// Both directions of every link `[a, b]` over `n` vertices as CSR rows: row `v` holds the
+/// other ends of the links at `v`, and `links` the index of each entry's link. Rows come out
+/// in link order, so links sorted by `(a, b)` give every row sorted: row `v` receives its
+/// smaller neighbours (links `(x, v)`, `x` ascending) before its larger ones (links `(v, y)`).
+/// The one CSR builder of the crate (the topology's adjacency and the geodesic graphs).
+pub(crate) struct SymmetricRows {
+    /// Row starts, `n + 1` entries.
+    pub(crate) offsets: Vec<u32>,
+    /// The other end of each entry's link.
+    pub(crate) targets: Vec<u32>,
+    /// The index of each entry's link.
+    pub(crate) links: Vec<u32>,
+}
+
+/// See [`SymmetricRows`].
+pub(crate) fn symmetric_rows(n: usize, links: &[[u32; 2]]) -> SymmetricRows {
+    let mut offsets = vec![0u32; n + 1];
+    for &[a, b] in links {
+        offsets[a as usize + 1] += 1;
+        offsets[b as usize + 1] += 1;
+    }
+    for v in 0..n {
+        offsets[v + 1] += offsets[v];
+    }
+    let mut fill: Vec<u32> = offsets[..n].to_vec();
+    let total = offsets[n] as usize;
+    let (mut targets, mut ids) = (vec![0u32; total], vec![0u32; total]);
+    for (id, &[a, b]) in links.iter().enumerate() {
+        for (from, to) in [(a, b), (b, a)] {
+            let slot = fill[from as usize] as usize;
+            targets[slot] = to;
+            ids[slot] = id as u32;
+            fill[from as usize] += 1;
+        }
+    }
+    SymmetricRows {
+        offsets,
+        targets,
+        links: ids,
+    }
+}
+
 /// Faces, unique edges and the vertex adjacency (CSR) of a triangle mesh.
 ///
 /// Edges are stored once each as `[a, b]` with `a < b`, sorted lexicographically; that order is
@@ -53,29 +95,12 @@ impl Topology {
             }
         }
         let edges = unique_edges(&faces, vertex_count);
-        let mut degree = vec![0u32; vertex_count + 1];
-        for &[a, b] in &edges {
-            degree[a as usize + 1] += 1;
-            degree[b as usize + 1] += 1;
-        }
-        let mut offsets = degree;
-        for v in 0..vertex_count {
-            offsets[v + 1] += offsets[v];
-        }
-        let mut fill = offsets.clone();
-        let mut neighbors = vec![0u32; edges.len() * 2];
-        let mut neighbor_edges = vec![0u32; edges.len() * 2];
-        // Visiting edges in (a, b) order fills every row already sorted: row v receives its
-        // smaller neighbours (edges (x, v), x ascending) before its larger ones (edges (v, y),
-        // y ascending), since every edge starting at x < v comes before those starting at v.
-        for (e, &[a, b]) in edges.iter().enumerate() {
-            for (from, to) in [(a, b), (b, a)] {
-                let slot = fill[from as usize] as usize;
-                neighbors[slot] = to;
-                neighbor_edges[slot] = e as u32;
-                fill[from as usize] += 1;
-            }
-        }
+        // Edges sorted by (a, b) fill every row already sorted (see `symmetric_rows`).
+        let SymmetricRows {
+            offsets,
+            targets: neighbors,
+            links: neighbor_edges,
+        } = symmetric_rows(vertex_count, &edges);
         debug_assert!((0..vertex_count).all(|v| {
             let row = &neighbors[offsets[v] as usize..offsets[v + 1] as usize];
             row.windows(2).all(|w| w[0] < w[1])
@@ -109,6 +134,18 @@ impl Topology {
     /// The one-ring of `v`: its neighbours, ascending.
     pub fn neighbors(&self, v: usize) -> &[u32] {
         &self.neighbors[self.offsets[v] as usize..self.offsets[v + 1] as usize]
+    }
+
+    /// The index in [`Self::edges`] of the edge between `a` and `b`, if there is one.
+    ///
+    /// ```
+    /// let t = iep_geom::Topology::new(vec![[0, 1, 2], [2, 1, 3]], 4).unwrap();
+    /// assert_eq!(t.edge_index(2, 1), Some(2)); // edges: [0,1] [0,2] [1,2] [1,3] [2,3]
+    /// assert_eq!(t.edge_index(0, 3), None);
+    /// ```
+    pub fn edge_index(&self, a: u32, b: u32) -> Option<usize> {
+        let slot = self.neighbors(a as usize).binary_search(&b).ok()?;
+        Some(self.neighbor_edges(a as usize)[slot] as usize)
     }
 
     /// For each neighbour in [`Self::neighbors`]`(v)`, the index of the connecting edge.

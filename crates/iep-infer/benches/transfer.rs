@@ -137,7 +137,7 @@ fn main() {
 
     let mut criterion = Criterion::default().configure_from_args();
     criterion.bench_function("transfer_6890_to_6890_cpu", |b| {
-        b.iter(|| model.transfer(&pose, &shape).unwrap())
+        b.iter(|| model.transfer(&pose, &shape).unwrap());
     });
     criterion.final_summary();
 

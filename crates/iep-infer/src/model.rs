@@ -222,7 +222,7 @@ impl Model {
         let n = meshes[0].vertex_count();
         let flat: Vec<f32> = meshes
             .iter()
-            .flat_map(|m| m.positions().iter().flat_map(|p| p.to_array()))
+            .flat_map(|m| m.positions().iter().flat_map(Vec3::to_array))
             .collect();
         Ok(Tensor::f_from_slice(&flat)?
             .f_view([meshes.len() as i64, n as i64, 3])?

@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
             o.views
                 .draw(&o.renderer, &o.device, &o.queue, &camera, false);
             wait(o);
-        })
+        });
     });
     // One slider step: the next blend's result, uploaded and drawn.
     let mut slider = |name: &str, result_of: &dyn Fn(f32) -> iep_geom::Mesh| {
@@ -71,7 +71,7 @@ fn bench(c: &mut Criterion) {
                     .draw(&o.renderer, &o.device, &o.queue, &camera, false);
                 wait(o);
                 black_box(result);
-            })
+            });
         });
     };
     slider("slider to result", &|blend| {

@@ -471,7 +471,7 @@ impl ViewerApp {
         for (i, role) in Role::ALL.into_iter().enumerate() {
             if self.colourings[i].is_none() {
                 let colouring = self.scene.colouring(self.maps[i], role);
-                let mesh = self.scene.mesh(role).map(|m| m.as_ref());
+                let mesh = self.scene.mesh(role).map(AsRef::as_ref);
                 let mesh = mesh.map(|m| (m, colouring.colours.as_slice()));
                 self.gpu
                     .views
@@ -784,7 +784,11 @@ impl ViewerApp {
         let ctx2 = ctx.clone();
         ctx.request_screenshot(move |image| {
             let [w, h] = image.size;
-            let pixels = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+            let pixels = image
+                .pixels
+                .iter()
+                .flat_map(egui::Color32::to_array)
+                .collect();
             let outcome = image::RgbaImage::from_raw(w as u32, h as u32, pixels)
                 .ok_or_else(|| "screenshot size mismatch".to_string())
                 .and_then(|img| crate::save_png(&path, &img).map_err(|e| e.to_string()));

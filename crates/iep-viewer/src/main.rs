@@ -216,7 +216,7 @@ fn screenshot(
             scene.result = Some(result.into());
         }
         (Method::Model, None) => {
-            eprintln!("no model (assets/model.pt is missing): the result view stays empty")
+            eprintln!("no model (assets/model.pt is missing): the result view stays empty");
         }
     }
     let mut maps = [ColourMap::Plain; 3];

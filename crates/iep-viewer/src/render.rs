@@ -48,26 +48,6 @@ struct Uniforms {
     wire: [f32; 4],
 }
 
-/// Area-weighted vertex normals.
-///
-/// ```
-/// let grid = iep_geom::primitives::grid(2, 2, 1.0);
-/// let n = iep_viewer::render::vertex_normals(&grid);
-/// assert!(n.iter().all(|n| (n.z.abs() - 1.0).abs() < 1e-6));
-/// ```
-pub fn vertex_normals(mesh: &Mesh) -> Vec<Vec3> {
-    let p = mesh.positions();
-    let mut normals = vec![Vec3::ZERO; p.len()];
-    for f in mesh.faces() {
-        let [a, b, c] = f.map(|i| p[i as usize]);
-        let n = (b - a).cross(c - a);
-        for &i in f {
-            normals[i as usize] += n;
-        }
-    }
-    normals.iter().map(|n| n.normalize_or(Vec3::Z)).collect()
-}
-
 fn srgb_to_linear(c: f32) -> f32 {
     if c <= 0.04045 {
         c / 12.92
@@ -111,7 +91,7 @@ impl GpuMesh {
     }
 
     fn vertex_data(mesh: &Mesh, colours: &[[f32; 3]]) -> Vec<Vertex> {
-        let normals = vertex_normals(mesh);
+        let normals = mesh.vertex_normals();
         mesh.positions()
             .iter()
             .zip(&normals)
@@ -293,7 +273,7 @@ impl Renderer {
                     entry_point: Some("vs_main"),
                     compilation_options: Default::default(),
                     buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<Vertex>() as u64,
+                        array_stride: size_of::<Vertex>() as u64,
                         step_mode: wgpu::VertexStepMode::Vertex,
                         attributes: &attributes,
                     })],
@@ -447,8 +427,12 @@ pub fn headless_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo
 /// assert_eq!(row.dimensions(), (6, 3));
 /// ```
 pub fn side_by_side(images: &[RgbaImage]) -> RgbaImage {
-    let width = images.iter().map(|i| i.width()).sum();
-    let height = images.iter().map(|i| i.height()).max().unwrap_or(0);
+    let width = images.iter().map(image::ImageBuffer::width).sum();
+    let height = images
+        .iter()
+        .map(image::ImageBuffer::height)
+        .max()
+        .unwrap_or(0);
     let [r, g, b] = BACKGROUND;
     let mut out = RgbaImage::from_pixel(width, height, image::Rgba([r, g, b, 255]));
     let mut x = 0;

@@ -64,7 +64,7 @@ impl Views {
         match (mesh, entry.as_ref()) {
             (None, _) => *entry = None,
             (Some((m, colours)), Some((gpu, n))) if *n == m.vertex_count() => {
-                gpu.update(queue, m, colours)
+                gpu.update(queue, m, colours);
             }
             (Some((m, colours)), _) => {
                 *entry = Some((GpuMesh::new(device, m, colours), m.vertex_count()));

@@ -3,6 +3,8 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
+use crate::topology::symmetric_rows;
+
 /// "No parent": the source, or a vertex not reached.
 pub(super) const NO_PARENT: u32 = u32::MAX;
 
@@ -26,28 +28,9 @@ impl Csr {
 
     /// Both directions of every link; returns the graph and each entry's link index.
     pub(super) fn from_links(n: usize, links: &[[u32; 2]], lengths: &[f32]) -> (Self, Vec<u32>) {
-        let mut offsets = vec![0u32; n + 1];
-        for &[a, b] in links {
-            offsets[a as usize + 1] += 1;
-            offsets[b as usize + 1] += 1;
-        }
-        for v in 0..n {
-            offsets[v + 1] += offsets[v];
-        }
-        let mut fill: Vec<u32> = offsets[..n].to_vec();
-        let total = offsets[n] as usize;
-        let (mut targets, mut weights, mut link_ids) =
-            (vec![0u32; total], vec![0f32; total], vec![0u32; total]);
-        for (id, (&[a, b], &w)) in links.iter().zip(lengths).enumerate() {
-            for (from, to) in [(a, b), (b, a)] {
-                let slot = fill[from as usize] as usize;
-                targets[slot] = to;
-                weights[slot] = w;
-                link_ids[slot] = id as u32;
-                fill[from as usize] += 1;
-            }
-        }
-        (Self::new(offsets, targets, weights), link_ids)
+        let rows = symmetric_rows(n, links);
+        let weights = rows.links.iter().map(|&id| lengths[id as usize]).collect();
+        (Self::new(rows.offsets, rows.targets, weights), rows.links)
     }
 
     pub(super) fn vertex_count(&self) -> usize {

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use sprs::CsMat;
 
 use crate::error::{GeomError, Result};
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, link_lengths};
 use crate::topology::Topology;
 use dijkstra::{Csr, Dijkstra, NO_PARENT};
 
@@ -138,11 +138,7 @@ impl GeodesicGraph {
     /// Builds the graph of `mesh` with Euclidean link lengths.
     pub fn new(mesh: &Mesh, connectivity: Connectivity) -> Self {
         let links = links(mesh.topology(), connectivity);
-        let p = mesh.positions();
-        let lengths: Vec<f32> = links
-            .iter()
-            .map(|&[a, b]| p[a as usize].distance(p[b as usize]))
-            .collect();
+        let lengths = link_lengths(mesh.positions(), &links);
         let (graph, link_ids) = Csr::from_links(mesh.vertex_count(), &links, &lengths);
         Self {
             graph,
@@ -510,7 +506,7 @@ mod tests {
     #[test]
     fn disconnected_meshes_give_infinity_and_patch_too_large() {
         // Two separate triangles.
-        let mesh = crate::primitives::two_triangles();
+        let mesh = primitives::two_triangles();
         let graph = GeodesicGraph::new(&mesh, Connectivity::Edges);
         let d = graph.single_source(0).unwrap();
         assert!(d[3..].iter().all(|x| x.is_infinite()));
@@ -549,11 +545,7 @@ mod tests {
                 paths.matrix.cols(),
                 links(mesh.topology(), connectivity).len()
             );
-            let p = mesh.positions();
-            let lengths: Vec<f32> = links(mesh.topology(), connectivity)
-                .iter()
-                .map(|&[a, b]| p[a as usize].distance(p[b as usize]))
-                .collect();
+            let lengths = link_lengths(mesh.positions(), &links(mesh.topology(), connectivity));
             for (row, &[i, j]) in paths.matrix.outer_iterator().zip(&paths.pairs) {
                 let sum: f32 = row.iter().map(|(c, w)| w * lengths[c]).sum();
                 let expected = distances.get(i as usize, j as usize);
