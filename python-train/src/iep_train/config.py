@@ -8,6 +8,8 @@ import json
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
+import iep_geom
+
 from iep_train.atomic import write_text
 
 
@@ -48,10 +50,10 @@ class TrainConfig:
     extrinsic_points: int | None = 60
     extrinsic_patches: int = 4
     extrinsic_patch_size: int = 64
-    max_smoothing: int = 100
+    max_smoothing: int = iep_geom.MAX_SMOOTHING_ITERATIONS
     #: The intrinsic loss: top-N seeds and k vertices per patch.
-    intrinsic_seeds: int = 4
-    intrinsic_patch_size: int = 300
+    intrinsic_seeds: int = iep_geom.DEFAULT_SEEDS
+    intrinsic_patch_size: int = iep_geom.DEFAULT_PATCH_SIZE
     #: The paper's ablations.
     use_dlap: bool = True
     use_geodesic: bool = True

@@ -132,7 +132,7 @@ def draw_extrinsic(
     points: int | None = 60,
     patches: int = 4,
     k: int = 64,
-    max_iterations: int = 100,
+    max_iterations: int = iep_geom.MAX_SMOOTHING_ITERATIONS,
 ) -> ExtrinsicSample:
     """Random smoothing counts from ``1..=max_iterations`` and either ``points`` Poisson-disk
     vertices over the whole mesh (the reference code's D_Lap input, which keeps the body's
@@ -205,8 +205,8 @@ def geodesic_targets(
     output: np.ndarray,
     shape: np.ndarray,
     f: np.ndarray,
-    seeds: int = 4,
-    k: int = 300,
+    seeds: int = iep_geom.DEFAULT_SEEDS,
+    k: int = iep_geom.DEFAULT_PATCH_SIZE,
     rng: np.random.Generator | None = None,
 ) -> GeodesicTargets:
     """Re-ranks with ``distortion_ranking_pair(output, shape)``, takes the top ``seeds`` vertices
