@@ -1,8 +1,8 @@
 //! `transfer` of a 6,890-vertex pose source onto a 6,890-vertex shape source on the CPU, and
 //! the same forward in Python (`torch.jit.load`) timed in the same run, reported as a ratio.
 //!
-//! `cargo bench -p iep-infer --bench transfer`. Until a trained model is bundled (issue 5) it runs the
-//! freshly initialised `cpu` network that tests/make_fixtures.py exports, which costs the same.
+//! `cargo bench -p iep-infer --bench transfer`. It runs the freshly initialised `cpu` network
+//! that `crates/iep-infer/tests/make_fixtures.py` exports, which costs what a trained one does.
 
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};

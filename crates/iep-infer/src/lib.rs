@@ -3,7 +3,7 @@
 //! Runs the TorchScript pose-transfer models that python-train exports, through `tch`
 //! (libtorch 2.15.0), on CPU or CUDA.
 //!
-//! A model follows the model contract of `shared/DESIGN.md`: `encode_pose`, `decode`,
+//! A model follows the model contract (`docs/MODEL_CONTRACT.md`): `encode_pose`, `decode`,
 //! `forward` and `metadata`. [`Model::load`] checks it and turns every mismatch into an
 //! [`InferError`] that says what was expected and what was found; libtorch's own errors are
 //! caught, never a panic. The `iep` binary does batch work from the command line.

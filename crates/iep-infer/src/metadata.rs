@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// What `metadata()` of an exported model says (see `shared/DESIGN.md`).
+/// What `metadata()` of an exported model says (see `docs/MODEL_CONTRACT.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Metadata {
     /// The contract's format version.

@@ -14,7 +14,7 @@ use crate::pose::PoseCode;
 /// The metadata `format` this version reads.
 pub const FORMAT: i64 = 1;
 
-/// A TorchScript model that follows the model contract (`shared/DESIGN.md`), in eval mode,
+/// A TorchScript model that follows the model contract (`docs/MODEL_CONTRACT.md`), in eval mode,
 /// without gradient tracking. `Send + Sync`: it can be moved to, or shared with, a background
 /// thread.
 ///
