@@ -18,7 +18,7 @@ use iep_infer::Device;
 use iep_viewer::camera::OrbitCamera;
 use iep_viewer::inference::{Geometric, Transfer};
 use iep_viewer::offscreen::Offscreen;
-use iep_viewer::scene::{ColourMap, Controls, Loaded, Role, Scene};
+use iep_viewer::scene::{Controls, Loaded, PerRole, Role, Scene};
 
 const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets");
 
@@ -39,7 +39,7 @@ fn bench(c: &mut Criterion) {
     scene.result = Some(Arc::new(
         transfer.decode(&codes.pose, &scene.shape.mesh).unwrap(),
     ));
-    offscreen.set_scene(&scene, [ColourMap::Plain; 3]);
+    offscreen.set_scene(&scene, PerRole::default());
     let (min, max) = scene.bounds();
     let camera = OrbitCamera::fit(min, max, 400.0 / 600.0);
     let wait = |o: &Offscreen| {

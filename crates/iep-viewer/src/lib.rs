@@ -23,9 +23,11 @@
 pub mod app;
 pub mod camera;
 pub mod colormap;
+pub mod headless;
 pub mod inference;
 pub mod offscreen;
 pub mod render;
+pub mod role;
 pub mod scene;
 pub mod views;
 

@@ -12,7 +12,7 @@ use iep_viewer::app::{Options, ViewerApp};
 use iep_viewer::camera::OrbitCamera;
 use iep_viewer::inference::{Geometric, Transfer};
 use iep_viewer::offscreen::Offscreen;
-use iep_viewer::scene::{ColourMap, Controls, Loaded, Method, Role, Scene};
+use iep_viewer::scene::{ColourMap, Controls, Loaded, Method, PerRole, Role, Scene};
 
 #[derive(Parser, Debug)]
 #[command(version, about)]
@@ -219,11 +219,11 @@ fn screenshot(
             eprintln!("no model (assets/model.pt is missing): the result view stays empty");
         }
     }
-    let mut maps = [ColourMap::Plain; 3];
+    let mut maps = PerRole::<ColourMap>::default();
     for (role, map) in &cli.maps {
-        maps[Role::ALL.iter().position(|r| r == role).expect("a role")] = *map;
+        maps[*role] = *map;
     }
-    for (role, map) in Role::ALL.into_iter().zip(maps) {
+    for (role, &map) in maps.iter() {
         if let Some(note) = scene.colouring(map, role).note {
             eprintln!("{}: {note}", role.title());
         }

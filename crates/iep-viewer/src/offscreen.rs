@@ -4,8 +4,9 @@
 use image::RgbaImage;
 
 use crate::camera::OrbitCamera;
-use crate::render::{RenderError, Renderer, headless_device};
-use crate::scene::{ColourMap, Role, Scene};
+use crate::headless::headless_device;
+use crate::render::{RenderError, Renderer};
+use crate::scene::{ColourMap, PerRole, Scene};
 use crate::views::Views;
 
 /// A headless device with the renderer and the views, for many frames.
@@ -27,7 +28,7 @@ impl Offscreen {
     pub fn new(width: u32, height: u32) -> Result<Offscreen, RenderError> {
         let (device, queue, adapter) = headless_device()?;
         let renderer = Renderer::new(&device);
-        let views = Views::new(&device, width, height);
+        let views = Views::new(&device, &renderer, width, height);
         Ok(Offscreen {
             device,
             queue,
@@ -38,8 +39,8 @@ impl Offscreen {
     }
 
     /// Uploads the scene's meshes with each view's colour map.
-    pub fn set_scene(&mut self, scene: &Scene, maps: [ColourMap; 3]) {
-        for (role, map) in Role::ALL.into_iter().zip(maps) {
+    pub fn set_scene(&mut self, scene: &Scene, maps: PerRole<ColourMap>) {
+        for (role, &map) in maps.iter() {
             let colouring = scene.colouring(map, role);
             let mesh = scene
                 .mesh(role)

@@ -4,7 +4,6 @@
 
 use glam::Vec3;
 use iep_geom::Mesh;
-use image::RgbaImage;
 use wgpu::util::DeviceExt;
 
 use crate::camera::OrbitCamera;
@@ -117,10 +116,16 @@ impl GpuMesh {
 
 /// One view's colour and depth textures.
 pub struct ViewTarget {
-    colour: wgpu::Texture,
+    pub(crate) colour: wgpu::Texture,
     colour_view: wgpu::TextureView,
     display_view: wgpu::TextureView,
     depth_view: wgpu::TextureView,
+}
+
+/// One view's uniform buffer and its bind group, made once per view and rewritten each frame.
+pub struct ViewUniforms {
+    buffer: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
 }
 
 impl ViewTarget {
@@ -177,60 +182,6 @@ impl ViewTarget {
     /// Width and height in pixels.
     pub fn size(&self) -> (u32, u32) {
         (self.colour.width(), self.colour.height())
-    }
-
-    /// Copies the colour texture back into an image (blocks until the GPU is done).
-    pub fn read(
-        &self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-    ) -> Result<RgbaImage, RenderError> {
-        let (width, height) = self.size();
-        let row = width * 4;
-        let padded =
-            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("iep readback"),
-            size: u64::from(padded * height),
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
-        let mut encoder = device.create_command_encoder(&Default::default());
-        encoder.copy_texture_to_buffer(
-            self.colour.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(padded),
-                    rows_per_image: Some(height),
-                },
-            },
-            self.colour.size(),
-        );
-        queue.submit([encoder.finish()]);
-        let slice = buffer.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| RenderError::Readback(e.to_string()))?
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        let data = slice
-            .get_mapped_range()
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        let mut pixels = Vec::with_capacity((row * height) as usize);
-        for r in 0..height as usize {
-            pixels.extend_from_slice(&data[r * padded as usize..][..row as usize]);
-        }
-        drop(data);
-        buffer.unmap();
-        RgbaImage::from_raw(width, height, pixels)
-            .ok_or_else(|| RenderError::Readback("image size mismatch".into()))
     }
 }
 
@@ -321,12 +272,34 @@ impl Renderer {
         }
     }
 
-    /// Records one view: clears `target`, then draws `mesh` (if any) seen by `camera`.
+    /// A view's uniforms, bound to this renderer's layout.
+    pub fn view_uniforms(&self, device: &wgpu::Device) -> ViewUniforms {
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("iep view uniforms"),
+            size: size_of::<Uniforms>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("iep view uniforms"),
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: buffer.as_entire_binding(),
+            }],
+        });
+        ViewUniforms { buffer, bind_group }
+    }
+
+    /// Records one view: writes its `uniforms` for `camera`, clears `target`, then draws `mesh`
+    /// (if any). Nothing is allocated.
+    #[allow(clippy::too_many_arguments)] // one view's whole state, each part owned elsewhere
     pub fn draw(
         &self,
-        device: &wgpu::Device,
+        queue: &wgpu::Queue,
         encoder: &mut wgpu::CommandEncoder,
         target: &ViewTarget,
+        uniforms: &ViewUniforms,
         mesh: Option<&GpuMesh>,
         camera: &OrbitCamera,
         wireframe: bool,
@@ -337,7 +310,7 @@ impl Renderer {
         let right = forward.cross(Vec3::Z).normalize_or(Vec3::X);
         let up = right.cross(forward);
         let light = -forward + 0.6 * up - 0.4 * right; // a headlight from the upper left
-        let uniforms = Uniforms {
+        let values = Uniforms {
             view_projection: camera
                 .view_projection(width as f32 / height as f32)
                 .to_cols_array_2d(),
@@ -345,19 +318,7 @@ impl Renderer {
             light: light.extend(0.0).to_array(),
             wire: [WIRE[0], WIRE[1], WIRE[2], 1.0],
         };
-        let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("iep view uniforms"),
-            contents: bytemuck::bytes_of(&uniforms),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("iep view uniforms"),
-            layout: &self.layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: buffer.as_entire_binding(),
-            }],
-        });
+        queue.write_buffer(&uniforms.buffer, 0, bytemuck::bytes_of(&values));
         let [r, g, b] = BACKGROUND.map(|c| srgb_to_linear(f32::from(c) / 255.0) as f64);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("iep view"),
@@ -383,7 +344,7 @@ impl Renderer {
             multiview_mask: None,
         });
         let Some(mesh) = mesh else { return };
-        pass.set_bind_group(0, &bind_group, &[]);
+        pass.set_bind_group(0, &uniforms.bind_group, &[]);
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
         pass.set_pipeline(&self.fill);
         pass.set_index_buffer(mesh.triangles.slice(..), wgpu::IndexFormat::Uint32);
@@ -394,51 +355,4 @@ impl Renderer {
             pass.draw_indexed(0..mesh.edge_indices, 0, 0..1);
         }
     }
-}
-
-/// A device for rendering without a window: the default adapter, else a software fallback.
-pub fn headless_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo), RenderError> {
-    let instance =
-        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-    let request = |force_fallback_adapter| {
-        pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            force_fallback_adapter,
-            ..Default::default()
-        }))
-    };
-    let adapter = request(false)
-        .or_else(|_| request(true))
-        .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
-    let info = adapter.get_info();
-    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-        label: Some("iep headless"),
-        required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
-        ..Default::default()
-    }))
-    .map_err(|e| RenderError::Device(e.to_string()))?;
-    Ok((device, queue, info))
-}
-
-/// Images side by side, top-aligned, on the background colour.
-///
-/// ```
-/// use image::RgbaImage;
-/// let row = iep_viewer::render::side_by_side(&[RgbaImage::new(2, 3), RgbaImage::new(4, 1)]);
-/// assert_eq!(row.dimensions(), (6, 3));
-/// ```
-pub fn side_by_side(images: &[RgbaImage]) -> RgbaImage {
-    let width = images.iter().map(image::ImageBuffer::width).sum();
-    let height = images
-        .iter()
-        .map(image::ImageBuffer::height)
-        .max()
-        .unwrap_or(0);
-    let [r, g, b] = BACKGROUND;
-    let mut out = RgbaImage::from_pixel(width, height, image::Rgba([r, g, b, 255]));
-    let mut x = 0;
-    for image in images {
-        image::imageops::replace(&mut out, image, i64::from(x), 0);
-        x += image.width();
-    }
-    out
 }

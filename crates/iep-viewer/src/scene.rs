@@ -8,36 +8,13 @@ use iep_geom::{Connectivity, GeodesicGraph, Mesh};
 use iep_infer::{PoseCode, PosePca};
 
 use crate::colormap::{self, Legend};
-
-/// The three views, left to right.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Role {
-    /// a: whose pose is taken.
-    Pose,
-    /// b: whose body is kept.
-    Shape,
-    /// b in a's pose.
-    Result,
-}
-
-impl Role {
-    /// Left to right.
-    pub const ALL: [Role; 3] = [Role::Pose, Role::Shape, Role::Result];
-
-    /// The view's title.
-    pub fn title(self) -> &'static str {
-        match self {
-            Role::Pose => "pose source (a)",
-            Role::Shape => "shape source (b)",
-            Role::Result => "result (b in a's pose)",
-        }
-    }
-}
+pub use crate::role::{PerRole, Role};
 
 /// A per-vertex colour map.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
 pub enum ColourMap {
     /// One colour, shading only.
+    #[default]
     Plain,
     /// ‖result − shape source‖ per vertex.
     Displacement,
@@ -177,10 +154,8 @@ pub struct Loaded {
 impl Loaded {
     /// Reads a mesh (OBJ or PLY); the error names the file and what is wrong.
     pub fn read(path: &Path) -> Result<Loaded, String> {
+        // `Mesh` guarantees faces and finite positions, so whatever loads can be shown.
         let mesh = iep_geom::load_mesh(path).map_err(|e| e.to_string())?;
-        if mesh.vertex_count() == 0 || mesh.face_count() == 0 {
-            return Err(format!("{}: no triangles to show", path.display()));
-        }
         Ok(Loaded {
             mesh: Arc::new(mesh),
             path: path.to_path_buf(),

@@ -5,27 +5,25 @@ use iep_geom::Mesh;
 use image::RgbaImage;
 
 use crate::camera::OrbitCamera;
-use crate::render::{GpuMesh, RenderError, Renderer, ViewTarget, side_by_side};
-use crate::scene::Role;
+use crate::headless::side_by_side;
+use crate::render::{GpuMesh, RenderError, Renderer, ViewTarget, ViewUniforms};
+use crate::scene::{PerRole, Role};
 
-/// A view's slot.
-fn slot(role: Role) -> usize {
-    Role::ALL.iter().position(|r| *r == role).expect("a role")
-}
-
-/// Targets and meshes of the three views, all of one size.
+/// Targets, uniforms and meshes of the three views, all of one size.
 pub struct Views {
-    targets: [ViewTarget; 3],
-    meshes: [Option<(GpuMesh, usize)>; 3],
+    targets: PerRole<ViewTarget>,
+    uniforms: PerRole<ViewUniforms>,
+    meshes: PerRole<Option<(GpuMesh, usize)>>,
     size: (u32, u32),
 }
 
 impl Views {
-    /// Empty views of `width` × `height` pixels each.
-    pub fn new(device: &wgpu::Device, width: u32, height: u32) -> Self {
+    /// Empty views of `width` × `height` pixels each, drawn by `renderer`.
+    pub fn new(device: &wgpu::Device, renderer: &Renderer, width: u32, height: u32) -> Self {
         Views {
-            targets: [0, 1, 2].map(|_| ViewTarget::new(device, width, height)),
-            meshes: [None, None, None],
+            targets: PerRole::from_fn(|_| ViewTarget::new(device, width, height)),
+            uniforms: PerRole::from_fn(|_| renderer.view_uniforms(device)),
+            meshes: PerRole::default(),
             size: (width.max(1), height.max(1)),
         }
     }
@@ -41,14 +39,14 @@ impl Views {
         if size == self.size {
             return false;
         }
-        self.targets = [0, 1, 2].map(|_| ViewTarget::new(device, size.0, size.1));
+        self.targets = PerRole::from_fn(|_| ViewTarget::new(device, size.0, size.1));
         self.size = size;
         true
     }
 
     /// A view's target (the window shows its colour texture).
     pub fn target(&self, role: Role) -> &ViewTarget {
-        &self.targets[slot(role)]
+        &self.targets[role]
     }
 
     /// Shows `mesh` with `colours` in a view (`None` empties it). Buffers are reused when the
@@ -60,7 +58,7 @@ impl Views {
         role: Role,
         mesh: Option<(&Mesh, &[[f32; 3]])>,
     ) {
-        let entry = &mut self.meshes[slot(role)];
+        let entry = &mut self.meshes[role];
         match (mesh, entry.as_ref()) {
             (None, _) => *entry = None,
             (Some((m, colours)), Some((gpu, n))) if *n == m.vertex_count() => {
@@ -82,9 +80,18 @@ impl Views {
         wireframe: bool,
     ) {
         let mut encoder = device.create_command_encoder(&Default::default());
-        for (target, mesh) in self.targets.iter().zip(&self.meshes) {
-            let mesh = mesh.as_ref().map(|(m, _)| m);
-            renderer.draw(device, &mut encoder, target, mesh, camera, wireframe);
+        for (role, target) in self.targets.iter() {
+            let mesh = self.meshes[role].as_ref().map(|(m, _)| m);
+            let uniforms = &self.uniforms[role];
+            renderer.draw(
+                queue,
+                &mut encoder,
+                target,
+                uniforms,
+                mesh,
+                camera,
+                wireframe,
+            );
         }
         queue.submit([encoder.finish()]);
     }
@@ -98,7 +105,7 @@ impl Views {
         let images = self
             .targets
             .iter()
-            .map(|t| t.read(device, queue))
+            .map(|(_, t)| t.read(device, queue))
             .collect::<Result<Vec<_>, _>>()?;
         Ok(side_by_side(&images))
     }

@@ -13,7 +13,7 @@ use iep_viewer::camera::OrbitCamera;
 use iep_viewer::inference::{Geometric, Transfer};
 use iep_viewer::offscreen::Offscreen;
 use iep_viewer::render::BACKGROUND;
-use iep_viewer::scene::{ColourMap, Controls, Loaded, Role, Scene};
+use iep_viewer::scene::{ColourMap, Controls, Loaded, PerRole, Role, Scene};
 use image::RgbaImage;
 
 const W: u32 = 200;
@@ -51,7 +51,7 @@ fn three_lit_views_and_the_pose_slider_moves_only_the_result() {
         };
         let code = controls.code(&codes.pose, &codes.shape, pca);
         scene.result = Some(Arc::new(transfer.decode(&code, &scene.shape.mesh).unwrap()));
-        offscreen.set_scene(&scene, [ColourMap::Plain; 3]);
+        offscreen.set_scene(&scene, PerRole::default());
         let image = offscreen.render(&camera, false).unwrap();
         assert_eq!(image.dimensions(), (3 * W, H));
         for (i, role) in Role::ALL.iter().enumerate() {
@@ -114,7 +114,7 @@ fn the_geometric_method_shows_b_in_the_pose_of_a_without_a_model() {
         scene.result = Some(Arc::new(geometric.blend(blend).unwrap()));
         let (min, max) = scene.bounds();
         let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
-        offscreen.set_scene(scene, [ColourMap::Plain; 3]);
+        offscreen.set_scene(scene, PerRole::default());
         offscreen.render(&camera, false).unwrap()
     };
     let image = render(&mut scene, 1.0);
@@ -155,11 +155,11 @@ fn colour_maps_change_the_colours_not_the_coverage() {
     let mut offscreen = Offscreen::new(W, H).unwrap();
     let (min, max) = scene.bounds();
     let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
-    offscreen.set_scene(&scene, [ColourMap::Plain; 3]);
+    offscreen.set_scene(&scene, PerRole::default());
     let plain = offscreen.render(&camera, false).unwrap();
     offscreen.set_scene(
         &scene,
-        [ColourMap::Patches, ColourMap::Ranking, ColourMap::Plain],
+        PerRole::from([ColourMap::Patches, ColourMap::Ranking, ColourMap::Plain]),
     );
     let mapped = offscreen.render(&camera, false).unwrap();
     for i in 0..2 {
@@ -176,7 +176,7 @@ fn colour_maps_change_the_colours_not_the_coverage() {
     }
     // The empty result view is background only.
     assert!(coverage(&plain, 2 * W, 3 * W, BACKGROUND).foreground < 1e-3);
-    offscreen.set_scene(&scene, [ColourMap::Plain; 3]);
+    offscreen.set_scene(&scene, PerRole::default());
     let wire = offscreen.render(&camera, true).unwrap();
     assert!(changed_fraction(&view(&plain, 0), &view(&wire, 0)) > 0.02);
 }

@@ -1,0 +1,143 @@
+//! Files in and out: dialogs, dropped files, opening meshes and models, exporting the result
+//! and saving a screenshot of the views.
+
+use super::*;
+
+/// What a file dialog was opened for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Purpose {
+    Open(Role),
+    Model,
+    ExportResult,
+    Screenshot,
+}
+
+impl ViewerApp {
+    pub(super) fn open_mesh(&mut self, role: Role, path: &Path) {
+        match Loaded::read(path) {
+            Ok(loaded) => {
+                match role {
+                    Role::Pose => self.scene.pose = loaded,
+                    _ => self.scene.shape = loaded,
+                }
+                self.fit();
+                self.new_pair();
+                self.message = Some(format!("opened {}", path.display()));
+            }
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    pub(super) fn open_model(&mut self, path: &Path) {
+        self.worker.send(Job::Model(path.to_path_buf()));
+        if !matches!(self.model, ModelState::Ready { .. }) {
+            self.model = ModelState::Loading(path.to_path_buf());
+        }
+        self.message = Some(format!("loading {}", path.display()));
+    }
+
+    pub(super) fn handle_dialog(&mut self) {
+        let Some(rx) = &self.dialog else { return };
+        let Ok((purpose, path)) = rx.try_recv() else {
+            return;
+        };
+        self.dialog = None;
+        let Some(path) = path else {
+            self.message = Some(
+                "no file chosen (the file dialog needs an XDG desktop portal; you can also drop \
+                 files on the window or type a path)"
+                    .into(),
+            );
+            return;
+        };
+        match purpose {
+            Purpose::Open(role) => self.open_mesh(role, &path),
+            Purpose::Model => self.open_model(&path),
+            Purpose::ExportResult => {
+                self.export_path = path.display().to_string();
+                self.export_result();
+            }
+            Purpose::Screenshot => {
+                self.screenshot_path = path.display().to_string();
+                self.save_screenshot();
+            }
+        }
+    }
+
+    pub(super) fn pick(&mut self, purpose: Purpose) {
+        let (tx, rx) = channel();
+        self.dialog = Some(rx);
+        std::thread::spawn(move || {
+            let dialog = rfd::FileDialog::new();
+            let path = match purpose {
+                Purpose::Open(_) => dialog.add_filter("mesh", &["obj", "ply"]).pick_file(),
+                Purpose::Model => dialog.add_filter("TorchScript model", &["pt"]).pick_file(),
+                Purpose::ExportResult => dialog.add_filter("mesh", &["obj", "ply"]).save_file(),
+                Purpose::Screenshot => dialog.add_filter("PNG", &["png"]).save_file(),
+            };
+            let _ = tx.send((purpose, path));
+        });
+    }
+
+    pub(super) fn handle_drops(&mut self, ctx: &egui::Context, view_rects: &PerRole<egui::Rect>) {
+        let (files, pointer) = ctx.input(|i| (i.raw.dropped_files.clone(), i.pointer.latest_pos()));
+        if files.is_empty() {
+            return;
+        }
+        let (models, meshes): (Vec<PathBuf>, Vec<PathBuf>) = files
+            .iter()
+            .map(|f| f.path().to_path_buf())
+            .partition(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("pt")));
+        if let Some(model) = models.last() {
+            self.open_model(model);
+        }
+        let over = pointer.and_then(|p| {
+            view_rects
+                .iter()
+                .find(|(_, r)| r.contains(p))
+                .map(|(role, _)| role)
+        });
+        match meshes.as_slice() {
+            [] => {}
+            [one] => self.open_mesh(
+                if over == Some(Role::Pose) {
+                    Role::Pose
+                } else {
+                    Role::Shape
+                },
+                one,
+            ),
+            [a, b, ..] => {
+                self.open_mesh(Role::Pose, a);
+                self.open_mesh(Role::Shape, b);
+            }
+        }
+    }
+
+    pub(super) fn export_result(&mut self) {
+        let Some(result) = &self.scene.result else {
+            self.error = Some("no result to export yet".into());
+            return;
+        };
+        let path = PathBuf::from(self.export_path.trim());
+        match iep_geom::save_mesh(&path, result) {
+            Ok(()) => self.message = Some(format!("wrote {}", path.display())),
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    pub(super) fn save_screenshot(&mut self) {
+        let path = PathBuf::from(self.screenshot_path.trim());
+        let state = &self.gpu.state;
+        let outcome = self
+            .gpu
+            .views
+            .read(&state.device, &state.queue)
+            .map_err(|e| e.to_string())
+            .and_then(|image| crate::save_png(&path, &image).map_err(|e| e.to_string()));
+        match outcome {
+            Ok(()) => self.message = Some(format!("wrote {}", path.display())),
+            Err(e) => self.error = Some(e),
+        }
+    }
+}

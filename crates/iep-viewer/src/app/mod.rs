@@ -1,0 +1,357 @@
+//! The window: three linked views, the method selector and the pose controls, colour maps with
+//! legends, files in and out. All state lives in [`ViewerApp`]; transfers run on the
+//! [`Worker`].
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+use eframe::egui;
+use eframe::egui_wgpu::RenderState;
+use iep_geom::Mesh;
+use iep_infer::{Device, Metadata};
+
+use crate::camera::OrbitCamera;
+use crate::colormap::Legend;
+use crate::inference::{Codes, Job, Reply, Request, Worker};
+use crate::render::Renderer;
+use crate::scene::{ColourMap, Colouring, Controls, Loaded, Method, PerRole, Role, Scene};
+use crate::views::Views;
+use capture::Measure;
+use files::Purpose;
+
+mod capture;
+mod files;
+mod panel;
+mod requests;
+
+/// The views' aspect ratio before the first layout (about that of a 1400 × 720 window).
+const VIEW_ASPECT: f32 = 0.47;
+
+/// How the viewer starts.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The pose source a.
+    pub pose: PathBuf,
+    /// The shape source b.
+    pub shape: PathBuf,
+    /// The model, if any.
+    pub model: Option<PathBuf>,
+    /// The method asked for; `None`: geometric where a and b share faces, the model otherwise.
+    pub method: Option<Method>,
+    /// Refine the model's results by the geometric transfer onto b (b's edges, the result's
+    /// pose).
+    pub refine: bool,
+    /// Where inference runs.
+    pub device: Device,
+    /// Save a screenshot of the whole window here once the result is shown, then close.
+    pub window_screenshot: Option<PathBuf>,
+}
+
+/// The model's state.
+enum ModelState {
+    /// None loaded, and why.
+    Missing(String),
+    /// Loading this file.
+    Loading(PathBuf),
+    /// Ready.
+    Ready {
+        metadata: Box<Metadata>,
+        path: PathBuf,
+    },
+}
+
+/// The GPU side of the window.
+struct Gpu {
+    state: RenderState,
+    renderer: Renderer,
+    views: Views,
+    textures: PerRole<egui::TextureId>,
+}
+
+/// The viewer.
+pub struct ViewerApp {
+    scene: Scene,
+    camera: OrbitCamera,
+    maps: PerRole<ColourMap>,
+    colourings: PerRole<Option<Colouring>>,
+    wireframe: bool,
+    controls: Controls,
+    /// The method in use for the current pair.
+    method: Method,
+    /// The method the user asked for, kept across pairs (`None`: the pair's default).
+    preferred: Option<Method>,
+    /// Refine the model's results by the geometric transfer onto b.
+    refine: bool,
+    model: ModelState,
+    codes: Option<Codes>,
+    generation: u64,
+    next_id: u64,
+    shown_id: u64,
+    sent: Vec<(u64, Instant)>,
+    latency: Option<Duration>,
+    transfer_time: Option<Duration>,
+    draw_time: Option<Duration>,
+    worker: Worker,
+    gpu: Gpu,
+    redraw: bool,
+    error: Option<String>,
+    message: Option<String>,
+    export_path: String,
+    screenshot_path: String,
+    dialog: Option<Receiver<(Purpose, Option<PathBuf>)>>,
+    window_screenshot: Option<PathBuf>,
+    screenshot_requested: bool,
+    measure: Measure,
+}
+
+impl ViewerApp {
+    /// Builds the viewer in eframe's creation context (wgpu renderer required).
+    pub fn new(cc: &eframe::CreationContext<'_>, options: Options) -> Result<Self, String> {
+        let state = cc
+            .wgpu_render_state
+            .clone()
+            .ok_or("the viewer needs eframe's wgpu renderer")?;
+        let pose = Loaded::read(&options.pose)?;
+        let shape = Loaded::read(&options.shape)?;
+        let scene = Scene {
+            pose,
+            shape,
+            result: None,
+        };
+        let (min, max) = scene.bounds();
+        let renderer = Renderer::new(&state.device);
+        let views = Views::new(&state.device, &renderer, 320, 480);
+        let textures = {
+            let mut egui_renderer = state.renderer.write();
+            PerRole::from_fn(|role| {
+                egui_renderer.register_native_texture(
+                    &state.device,
+                    views.target(role).display_view(),
+                    wgpu::FilterMode::Linear,
+                )
+            })
+        };
+        let ctx = cc.egui_ctx.clone();
+        let worker = Worker::spawn(options.device, move || ctx.request_repaint());
+        let model = match options.model {
+            Some(path) => {
+                worker.send(Job::Model(path.clone()));
+                ModelState::Loading(path)
+            }
+            None => ModelState::Missing(
+                "no model: assets/model.pt is missing; open one (Model…) or drop a .pt file".into(),
+            ),
+        };
+        let mut app = ViewerApp {
+            scene,
+            camera: OrbitCamera::fit(min, max, VIEW_ASPECT),
+            maps: PerRole::default(),
+            colourings: PerRole::default(),
+            wireframe: false,
+            controls: Controls::reset(0),
+            method: Method::Model,
+            preferred: options.method,
+            refine: options.refine,
+            model,
+            codes: None,
+            generation: 0,
+            next_id: 0,
+            shown_id: 0,
+            sent: Vec::new(),
+            latency: None,
+            transfer_time: None,
+            draw_time: None,
+            worker,
+            gpu: Gpu {
+                state,
+                renderer,
+                views,
+                textures,
+            },
+            redraw: true,
+            error: None,
+            message: None,
+            export_path: "result.obj".into(),
+            screenshot_path: "iep-screenshot.png".into(),
+            dialog: None,
+            window_screenshot: options.window_screenshot,
+            screenshot_requested: false,
+            measure: Measure::default(),
+        };
+        app.new_pair();
+        Ok(app)
+    }
+
+    // --- state changes ---------------------------------------------------------------------
+
+    /// The pair changed: drop the result, choose the method for it, and ask the worker for
+    /// the new codes (and, with the geometric method, the result).
+    fn new_pair(&mut self) {
+        self.generation += 1;
+        self.codes = None;
+        self.scene.result = None;
+        self.colourings = PerRole::default();
+        let shared = self.scene.shared_faces();
+        if let (Some(Method::Geometric), Err(why)) = (self.preferred, &shared) {
+            self.message = Some(format!("the geometric method needs shared faces ({why})"));
+        }
+        self.method = match (self.preferred, shared) {
+            (Some(Method::Model), _) | (_, Err(_)) => Method::Model,
+            (Some(Method::Geometric) | None, Ok(())) => Method::Geometric,
+        };
+        self.worker.send(Job::Pair {
+            generation: self.generation,
+            pose: self.scene.pose.mesh.clone(),
+            shape: self.scene.shape.mesh.clone(),
+        });
+        self.request_result();
+    }
+
+    /// The user chose a method.
+    fn choose_method(&mut self, method: Method) {
+        self.preferred = Some(method);
+        self.method = method;
+        self.scene.result = None;
+        self.colourings[Role::Result] = None;
+        self.request_result();
+    }
+
+    fn fit(&mut self) {
+        let (min, max) = self.scene.bounds();
+        let (w, h) = self.gpu.views.size();
+        self.camera = OrbitCamera::fit(min, max, w as f32 / h as f32);
+        self.redraw = true;
+    }
+
+    // --- GPU -------------------------------------------------------------------------------
+
+    /// Brings the views to `size` pixels and re-renders what changed.
+    fn render(&mut self, size: (u32, u32)) {
+        let state = &self.gpu.state;
+        if self.gpu.views.resize(&state.device, size.0, size.1) {
+            let mut egui_renderer = state.renderer.write();
+            for (role, &id) in self.gpu.textures.iter() {
+                egui_renderer.update_egui_texture_from_wgpu_texture(
+                    &state.device,
+                    self.gpu.views.target(role).display_view(),
+                    wgpu::FilterMode::Linear,
+                    id,
+                );
+            }
+            self.redraw = true;
+        }
+        for role in Role::ALL {
+            if self.colourings[role].is_none() {
+                let colouring = self.scene.colouring(self.maps[role], role);
+                let mesh = self.scene.mesh(role).map(AsRef::as_ref);
+                let mesh = mesh.map(|m| (m, colouring.colours.as_slice()));
+                self.gpu
+                    .views
+                    .set_mesh(&state.device, &state.queue, role, mesh);
+                self.colourings[role] = Some(colouring);
+                self.redraw = true;
+            }
+        }
+        if self.redraw {
+            let start = Instant::now();
+            self.gpu.views.draw(
+                &self.gpu.renderer,
+                &state.device,
+                &state.queue,
+                &self.camera,
+                self.wireframe,
+            );
+            self.draw_time = Some(start.elapsed());
+            self.redraw = false;
+        }
+    }
+
+    // --- UI --------------------------------------------------------------------------------
+
+    fn views_ui(&mut self, ui: &mut egui::Ui) -> PerRole<egui::Rect> {
+        let available = ui.available_size();
+        let title_height = 18.0;
+        let width = (available.x / 3.0 - 6.0).max(16.0);
+        let height = (available.y - title_height - 8.0).max(16.0);
+        let ppp = ui.ctx().pixels_per_point();
+        self.render(((width * ppp) as u32, (height * ppp) as u32));
+        let mut rects = PerRole::from_fn(|_| egui::Rect::NOTHING);
+        ui.horizontal(|ui| {
+            for role in Role::ALL {
+                ui.vertical(|ui| {
+                    ui.label(role.title());
+                    let image = egui::Image::from_texture((
+                        self.gpu.textures[role],
+                        egui::vec2(width, height),
+                    ))
+                    .sense(egui::Sense::click_and_drag());
+                    let response = ui.add(image);
+                    rects[role] = response.rect;
+                    self.camera_input(ui, &response, height);
+                    if role == Role::Result && self.scene.result.is_none() {
+                        let why = match (&self.method, &self.model) {
+                            (Method::Model, ModelState::Missing(why)) => why.as_str(),
+                            _ => "computing …",
+                        };
+                        ui.painter().text(
+                            response.rect.center(),
+                            egui::Align2::CENTER_CENTER,
+                            why,
+                            egui::FontId::proportional(14.0),
+                            egui::Color32::LIGHT_GRAY,
+                        );
+                    }
+                });
+            }
+        });
+        rects
+    }
+
+    fn camera_input(&mut self, ui: &egui::Ui, response: &egui::Response, height: f32) {
+        let delta = response.drag_delta();
+        if response.dragged_by(egui::PointerButton::Primary) && delta != egui::Vec2::ZERO {
+            self.camera.orbit(delta.x, delta.y);
+            self.redraw = true;
+        }
+        if (response.dragged_by(egui::PointerButton::Secondary)
+            || response.dragged_by(egui::PointerButton::Middle))
+            && delta != egui::Vec2::ZERO
+        {
+            self.camera.pan(delta.x, delta.y, height);
+            self.redraw = true;
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                self.camera.zoom(scroll / 50.0);
+                self.redraw = true;
+            }
+        }
+        if response.double_clicked() {
+            self.fit();
+        }
+    }
+}
+
+impl eframe::App for ViewerApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        self.handle_replies();
+        self.handle_dialog();
+        egui::Panel::left("controls")
+            .default_size(300.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
+            });
+        let rects = egui::CentralPanel::default()
+            .show(ui, |ui| self.views_ui(ui))
+            .inner;
+        self.handle_drops(&ctx, &rects);
+        self.automatic_screenshot(&ctx);
+        if self.dialog.is_some() {
+            ctx.request_repaint_after(Duration::from_millis(100));
+        }
+    }
+}

@@ -1,0 +1,240 @@
+//! The side panel: the meshes, the method and model, the pose controls, the colour maps with
+//! their legends, export, and the timings.
+
+use super::*;
+
+/// A path field with its action button and a "…" button for the file dialog; returns whether
+/// each button was clicked.
+fn path_row(ui: &mut egui::Ui, path: &mut String, action: &str) -> (bool, bool) {
+    ui.horizontal(|ui| {
+        ui.text_edit_singleline(path);
+        (ui.button(action).clicked(), ui.button("…").clicked())
+    })
+    .inner
+}
+
+/// A legend: a viridis bar with its ends, or named swatches.
+fn legend_ui(ui: &mut egui::Ui, legend: &Legend) {
+    let swatch = |c: [f32; 3]| {
+        egui::Color32::from_rgb(
+            (c[0] * 255.0) as u8,
+            (c[1] * 255.0) as u8,
+            (c[2] * 255.0) as u8,
+        )
+    };
+    match legend {
+        Legend::Scale { title, min, max } => {
+            ui.small(title.as_str());
+            let (rect, _) = ui.allocate_exact_size(egui::vec2(200.0, 10.0), egui::Sense::hover());
+            let steps = 32;
+            for s in 0..steps {
+                let t0 = s as f32 / steps as f32;
+                let x0 = rect.left() + rect.width() * t0;
+                let x1 = rect.left() + rect.width() * (s + 1) as f32 / steps as f32;
+                let r = egui::Rect::from_x_y_ranges(x0..=x1, rect.y_range());
+                ui.painter()
+                    .rect_filled(r, 0.0, swatch(crate::colormap::viridis(t0)));
+            }
+            ui.small(format!("{min:.4} … {max:.4}"));
+        }
+        Legend::Categories { title, entries } => {
+            ui.small(title.as_str());
+            for (name, colour) in entries {
+                ui.horizontal(|ui| {
+                    let (rect, _) =
+                        ui.allocate_exact_size(egui::vec2(10.0, 10.0), egui::Sense::hover());
+                    ui.painter().rect_filled(rect, 2.0, swatch(*colour));
+                    ui.small(name.as_str());
+                });
+            }
+        }
+    }
+}
+
+impl ViewerApp {
+    pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) {
+        if let Some(error) = self.error.clone() {
+            ui.colored_label(egui::Color32::from_rgb(230, 80, 80), format!("⚠ {error}"));
+            if ui.button("dismiss").clicked() {
+                self.error = None;
+            }
+            ui.separator();
+        }
+        ui.heading("Model");
+        match &self.model {
+            ModelState::Missing(why) => {
+                ui.label(why);
+            }
+            ModelState::Loading(path) => {
+                ui.label(format!("loading {} …", path.display()));
+            }
+            ModelState::Ready { metadata, path } => {
+                ui.label(format!(
+                    "{} (pose code {})",
+                    path.file_name().unwrap_or_default().to_string_lossy(),
+                    metadata.pose_dim
+                ));
+            }
+        }
+        ui.separator();
+        ui.heading("Method");
+        let shared = self.scene.shared_faces();
+        let mut chosen = self.method;
+        ui.add_enabled_ui(shared.is_ok(), |ui| {
+            ui.radio_value(&mut chosen, Method::Geometric, Method::Geometric.name())
+                .on_hover_text("ARAP through vertex correspondence: b's own edges, a's rotations")
+                .on_disabled_hover_text(format!(
+                    "a and b must share faces: {}",
+                    shared.as_ref().err().map_or("", String::as_str)
+                ));
+        });
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut chosen, Method::Model, Method::Model.name());
+            let refine = ui
+                .add_enabled(
+                    chosen == Method::Model,
+                    egui::Checkbox::new(&mut self.refine, "refine"),
+                )
+                .on_hover_text("restore b's body: b's own edges, turned as the model's result is");
+            if refine.changed() {
+                self.request_result();
+            }
+        });
+        if chosen != self.method {
+            self.choose_method(chosen);
+        }
+        ui.separator();
+        let model_ready = matches!(self.model, ModelState::Ready { .. }) && self.codes.is_some();
+        let (heading, blend_text, blend_hover) = match self.method {
+            Method::Geometric => (
+                "Pose",
+                "blend rotations b to a",
+                "each vertex's rotation from identity (0: b as it is) to a's (1); outside \
+                 [0, 1] extrapolates",
+            ),
+            Method::Model => (
+                "Pose code",
+                "blend b to a",
+                "0: b's own pose code, 1: a's; outside [0, 1] extrapolates",
+            ),
+        };
+        ui.heading(heading);
+        let mut changed = false;
+        ui.add_enabled_ui(self.method == Method::Geometric || model_ready, |ui| {
+            changed |= ui
+                .add(
+                    egui::Slider::new(&mut self.controls.blend, Controls::BLEND_RANGE)
+                        .text(blend_text),
+                )
+                .on_hover_text(blend_hover)
+                .changed();
+            ui.add_enabled_ui(self.method == Method::Model, |ui| {
+                for (k, value) in self.controls.pca.iter_mut().enumerate() {
+                    changed |= ui
+                        .add(
+                            egui::Slider::new(value, Controls::PCA_RANGE)
+                                .text(format!("PC {} (σ)", k + 1)),
+                        )
+                        .on_disabled_hover_text("the model's latent directions")
+                        .changed();
+                }
+            });
+            ui.horizontal(|ui| {
+                if ui.button("swap a and b").clicked() {
+                    self.scene.swap();
+                    self.new_pair();
+                }
+                if ui.button("reset").clicked() {
+                    self.controls = Controls::reset(self.controls.pca.len());
+                    changed = true;
+                }
+            });
+        });
+        if changed {
+            self.request_result();
+        }
+        ui.separator();
+        ui.heading("Colour maps");
+        for role in Role::ALL {
+            let before = self.maps[role];
+            egui::ComboBox::from_id_salt(("map", role as usize))
+                .selected_text(self.maps[role].name())
+                .show_ui(ui, |ui| {
+                    for map in ColourMap::ALL {
+                        ui.selectable_value(&mut self.maps[role], map, map.name());
+                    }
+                });
+            ui.label(role.title());
+            if self.maps[role] != before {
+                self.colourings[role] = None;
+            }
+            if let Some(c) = &self.colourings[role] {
+                if let Some(note) = &c.note {
+                    ui.small(note.as_str());
+                }
+                if let Some(legend) = &c.legend {
+                    legend_ui(ui, legend);
+                }
+            }
+        }
+        ui.separator();
+        ui.heading("View");
+        ui.horizontal(|ui| {
+            if ui.checkbox(&mut self.wireframe, "wireframe").changed() {
+                self.redraw = true;
+            }
+            if ui.button("fit").clicked() {
+                self.fit();
+            }
+        });
+        ui.separator();
+        ui.heading("Files");
+        ui.horizontal(|ui| {
+            if ui.button("open a…").clicked() {
+                self.pick(Purpose::Open(Role::Pose));
+            }
+            if ui.button("open b…").clicked() {
+                self.pick(Purpose::Open(Role::Shape));
+            }
+            if ui.button("model…").clicked() {
+                self.pick(Purpose::Model);
+            }
+        });
+        let (export, pick_export) = path_row(ui, &mut self.export_path, "export result");
+        if export {
+            self.export_result();
+        }
+        if pick_export {
+            self.pick(Purpose::ExportResult);
+        }
+        let (shot, pick_shot) = path_row(ui, &mut self.screenshot_path, "screenshot");
+        if shot {
+            self.save_screenshot();
+        }
+        if pick_shot {
+            self.pick(Purpose::Screenshot);
+        }
+        if let Some(message) = &self.message {
+            ui.small(message.as_str());
+        }
+        ui.separator();
+        ui.small(self.timings(ui.ctx()));
+    }
+
+    /// The last frame's time, our views' draw, the transfer (model or solver) and the slider-to-result
+    /// latency.
+    pub(super) fn timings(&self, ctx: &egui::Context) -> String {
+        let ms = |d: Option<Duration>| {
+            d.map_or("–".to_string(), |d| {
+                format!("{:.1} ms", d.as_secs_f64() * 1e3)
+            })
+        };
+        format!(
+            "frame {:.1} ms · views {} · transfer {} · slider to result {}",
+            ctx.input(|i| i.unstable_dt) * 1e3,
+            ms(self.draw_time),
+            ms(self.transfer_time),
+            ms(self.latency)
+        )
+    }
+}
