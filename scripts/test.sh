@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Every test of the project, Rust and Python, on a fresh clone: set-up, formatting and lints,
-# the Rust test suites (unit, property, doc), the benchmarks once each as a smoke test, and
-# pytest over python-train and the end-to-end tests.
+# Every test of the project, Rust and Python, on a fresh clone: set-up, formatting, lints and
+# docs, the Rust test suites (unit, property, doc), the benchmarks once each as a smoke test,
+# the binding's type stubs, and pytest over python-train and the end-to-end tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -15,6 +15,8 @@ step "cargo fmt --check"
 cargo fmt --all --check
 step "cargo clippy -D warnings"
 cargo clippy --workspace --all-targets -- -D warnings
+step "cargo doc (warnings are errors)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --quiet
 step "cargo test"
 cargo test --workspace
 step "cargo bench (each benchmark once)"
