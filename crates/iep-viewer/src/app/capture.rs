@@ -39,7 +39,7 @@ impl ViewerApp {
             self.measure.seconds += ctx.input(|i| i.unstable_dt);
         }
         self.measure.frames += 1;
-        let answered = self.shown_id == self.next_id;
+        let answered = self.requests.shown_id == self.requests.next_id;
         if self.measure.frames <= MEASURED_FRAMES || !answered {
             return;
         }

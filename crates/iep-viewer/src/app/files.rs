@@ -22,9 +22,9 @@ impl ViewerApp {
                 }
                 self.fit();
                 self.new_pair();
-                self.message = Some(format!("opened {}", path.display()));
+                self.status.message = Some(format!("opened {}", path.display()));
             }
-            Err(e) => self.error = Some(e),
+            Err(e) => self.status.error = Some(e),
         }
     }
 
@@ -33,7 +33,7 @@ impl ViewerApp {
         if !matches!(self.model, ModelState::Ready { .. }) {
             self.model = ModelState::Loading(path.to_path_buf());
         }
-        self.message = Some(format!("loading {}", path.display()));
+        self.status.message = Some(format!("loading {}", path.display()));
     }
 
     pub(super) fn handle_dialog(&mut self) {
@@ -43,7 +43,7 @@ impl ViewerApp {
         };
         self.dialog = None;
         let Some(path) = path else {
-            self.message = Some(
+            self.status.message = Some(
                 "no file chosen (the file dialog needs an XDG desktop portal; you can also drop \
                  files on the window or type a path)"
                     .into(),
@@ -116,13 +116,13 @@ impl ViewerApp {
 
     pub(super) fn export_result(&mut self) {
         let Some(result) = &self.scene.result else {
-            self.error = Some("no result to export yet".into());
+            self.status.error = Some("no result to export yet".into());
             return;
         };
         let path = PathBuf::from(self.export_path.trim());
         match iep_geom::save_mesh(&path, result) {
-            Ok(()) => self.message = Some(format!("wrote {}", path.display())),
-            Err(e) => self.error = Some(e.to_string()),
+            Ok(()) => self.status.message = Some(format!("wrote {}", path.display())),
+            Err(e) => self.status.error = Some(e.to_string()),
         }
     }
 
@@ -136,8 +136,8 @@ impl ViewerApp {
             .map_err(|e| e.to_string())
             .and_then(|image| crate::save_png(&path, &image).map_err(|e| e.to_string()));
         match outcome {
-            Ok(()) => self.message = Some(format!("wrote {}", path.display())),
-            Err(e) => self.error = Some(e),
+            Ok(()) => self.status.message = Some(format!("wrote {}", path.display())),
+            Err(e) => self.status.error = Some(e),
         }
     }
 }

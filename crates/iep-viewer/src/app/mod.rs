@@ -20,6 +20,7 @@ use crate::scene::{ColourMap, Colouring, Controls, Loaded, Method, PerRole, Role
 use crate::views::Views;
 use capture::Measure;
 use files::Purpose;
+use requests::{Requests, Timings};
 
 mod capture;
 mod files;
@@ -62,6 +63,15 @@ enum ModelState {
     },
 }
 
+/// What the panel reports: the last error (until dismissed) and the last message.
+#[derive(Debug, Default)]
+struct Status {
+    /// Shown in red at the top of the panel until dismissed.
+    error: Option<String>,
+    /// The last thing done (a file opened, a result exported).
+    message: Option<String>,
+}
+
 /// The GPU side of the window.
 struct Gpu {
     state: RenderState,
@@ -86,18 +96,12 @@ pub struct ViewerApp {
     refine: bool,
     model: ModelState,
     codes: Option<Codes>,
-    generation: u64,
-    next_id: u64,
-    shown_id: u64,
-    sent: Vec<(u64, Instant)>,
-    latency: Option<Duration>,
-    transfer_time: Option<Duration>,
-    draw_time: Option<Duration>,
+    requests: Requests,
+    timings: Timings,
     worker: Worker,
     gpu: Gpu,
     redraw: bool,
-    error: Option<String>,
-    message: Option<String>,
+    status: Status,
     export_path: String,
     screenshot_path: String,
     dialog: Option<Receiver<(Purpose, Option<PathBuf>)>>,
@@ -156,13 +160,8 @@ impl ViewerApp {
             refine: options.refine,
             model,
             codes: None,
-            generation: 0,
-            next_id: 0,
-            shown_id: 0,
-            sent: Vec::new(),
-            latency: None,
-            transfer_time: None,
-            draw_time: None,
+            requests: Requests::default(),
+            timings: Timings::default(),
             worker,
             gpu: Gpu {
                 state,
@@ -171,8 +170,7 @@ impl ViewerApp {
                 textures,
             },
             redraw: true,
-            error: None,
-            message: None,
+            status: Status::default(),
             export_path: "result.obj".into(),
             screenshot_path: "iep-screenshot.png".into(),
             dialog: None,
@@ -189,20 +187,20 @@ impl ViewerApp {
     /// The pair changed: drop the result, choose the method for it, and ask the worker for
     /// the new codes (and, with the geometric method, the result).
     fn new_pair(&mut self) {
-        self.generation += 1;
+        self.requests.generation += 1;
         self.codes = None;
         self.scene.result = None;
         self.colourings = PerRole::default();
         let shared = self.scene.shared_faces();
         if let (Some(Method::Geometric), Err(why)) = (self.preferred, &shared) {
-            self.message = Some(format!("the geometric method needs shared faces ({why})"));
+            self.status.message = Some(format!("the geometric method needs shared faces ({why})"));
         }
         self.method = match (self.preferred, shared) {
             (Some(Method::Model), _) | (_, Err(_)) => Method::Model,
             (Some(Method::Geometric) | None, Ok(())) => Method::Geometric,
         };
         self.worker.send(Job::Pair {
-            generation: self.generation,
+            generation: self.requests.generation,
             pose: self.scene.pose.mesh.clone(),
             shape: self.scene.shape.mesh.clone(),
         });
@@ -263,7 +261,7 @@ impl ViewerApp {
                 &self.camera,
                 self.wireframe,
             );
-            self.draw_time = Some(start.elapsed());
+            self.timings.draw = Some(start.elapsed());
             self.redraw = false;
         }
     }
@@ -340,11 +338,15 @@ impl eframe::App for ViewerApp {
         let ctx = ui.ctx().clone();
         self.handle_replies();
         self.handle_dialog();
-        egui::Panel::left("controls")
+        let actions = egui::Panel::left("controls")
             .default_size(300.0)
             .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
-            });
+                egui::ScrollArea::vertical()
+                    .show(ui, |ui| self.side_panel(ui))
+                    .inner
+            })
+            .inner;
+        self.apply(actions);
         let rects = egui::CentralPanel::default()
             .show(ui, |ui| self.views_ui(ui))
             .inner;

@@ -51,12 +51,34 @@ fn legend_ui(ui: &mut egui::Ui, legend: &Legend) {
     }
 }
 
+/// What a click in the side panel asks for. The panel only draws and edits plain state; the
+/// frame carries these out afterwards with [`ViewerApp::apply`], so drawing never does I/O.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Action {
+    /// The controls changed: ask for a new result.
+    Transfer,
+    /// Use another method for the pair.
+    ChooseMethod(Method),
+    /// Swap a and b.
+    Swap,
+    /// Frame the meshes.
+    Fit,
+    /// Open a file dialog.
+    Pick(Purpose),
+    /// Write the result to the export path.
+    ExportResult,
+    /// Write the views to the screenshot path.
+    SaveScreenshot,
+}
+
 impl ViewerApp {
-    pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) {
-        if let Some(error) = self.error.clone() {
+    /// Draws the side panel; returns what its clicks asked for.
+    pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) -> Vec<Action> {
+        let mut actions = Vec::new();
+        if let Some(error) = self.status.error.clone() {
             ui.colored_label(egui::Color32::from_rgb(230, 80, 80), format!("⚠ {error}"));
             if ui.button("dismiss").clicked() {
-                self.error = None;
+                self.status.error = None;
             }
             ui.separator();
         }
@@ -97,11 +119,11 @@ impl ViewerApp {
                 )
                 .on_hover_text("restore b's body: b's own edges, turned as the model's result is");
             if refine.changed() {
-                self.request_result();
+                actions.push(Action::Transfer);
             }
         });
         if chosen != self.method {
-            self.choose_method(chosen);
+            actions.push(Action::ChooseMethod(chosen));
         }
         ui.separator();
         let model_ready = matches!(self.model, ModelState::Ready { .. }) && self.codes.is_some();
@@ -141,8 +163,7 @@ impl ViewerApp {
             });
             ui.horizontal(|ui| {
                 if ui.button("swap a and b").clicked() {
-                    self.scene.swap();
-                    self.new_pair();
+                    actions.push(Action::Swap);
                 }
                 if ui.button("reset").clicked() {
                     self.controls = Controls::reset(self.controls.pca.len());
@@ -151,7 +172,7 @@ impl ViewerApp {
             });
         });
         if changed {
-            self.request_result();
+            actions.push(Action::Transfer);
         }
         ui.separator();
         ui.heading("Colour maps");
@@ -184,41 +205,60 @@ impl ViewerApp {
                 self.redraw = true;
             }
             if ui.button("fit").clicked() {
-                self.fit();
+                actions.push(Action::Fit);
             }
         });
         ui.separator();
         ui.heading("Files");
         ui.horizontal(|ui| {
-            if ui.button("open a…").clicked() {
-                self.pick(Purpose::Open(Role::Pose));
-            }
-            if ui.button("open b…").clicked() {
-                self.pick(Purpose::Open(Role::Shape));
-            }
-            if ui.button("model…").clicked() {
-                self.pick(Purpose::Model);
+            for (label, purpose) in [
+                ("open a…", Purpose::Open(Role::Pose)),
+                ("open b…", Purpose::Open(Role::Shape)),
+                ("model…", Purpose::Model),
+            ] {
+                if ui.button(label).clicked() {
+                    actions.push(Action::Pick(purpose));
+                }
             }
         });
         let (export, pick_export) = path_row(ui, &mut self.export_path, "export result");
         if export {
-            self.export_result();
+            actions.push(Action::ExportResult);
         }
         if pick_export {
-            self.pick(Purpose::ExportResult);
+            actions.push(Action::Pick(Purpose::ExportResult));
         }
         let (shot, pick_shot) = path_row(ui, &mut self.screenshot_path, "screenshot");
         if shot {
-            self.save_screenshot();
+            actions.push(Action::SaveScreenshot);
         }
         if pick_shot {
-            self.pick(Purpose::Screenshot);
+            actions.push(Action::Pick(Purpose::Screenshot));
         }
-        if let Some(message) = &self.message {
+        if let Some(message) = &self.status.message {
             ui.small(message.as_str());
         }
         ui.separator();
         ui.small(self.timings(ui.ctx()));
+        actions
+    }
+
+    /// Carries out what the panel asked for, in order.
+    pub(super) fn apply(&mut self, actions: Vec<Action>) {
+        for action in actions {
+            match action {
+                Action::Transfer => self.request_result(),
+                Action::ChooseMethod(method) => self.choose_method(method),
+                Action::Swap => {
+                    self.scene.swap();
+                    self.new_pair();
+                }
+                Action::Fit => self.fit(),
+                Action::Pick(purpose) => self.pick(purpose),
+                Action::ExportResult => self.export_result(),
+                Action::SaveScreenshot => self.save_screenshot(),
+            }
+        }
     }
 
     /// The last frame's time, our views' draw, the transfer (model or solver) and the slider-to-result
@@ -232,9 +272,9 @@ impl ViewerApp {
         format!(
             "frame {:.1} ms · views {} · transfer {} · slider to result {}",
             ctx.input(|i| i.unstable_dt) * 1e3,
-            ms(self.draw_time),
-            ms(self.transfer_time),
-            ms(self.latency)
+            ms(self.timings.draw),
+            ms(self.timings.transfer),
+            ms(self.timings.latency)
         )
     }
 }

@@ -3,6 +3,32 @@
 
 use super::*;
 
+/// The bookkeeping of transfer requests: which pair they are for, which was sent last and
+/// which is on screen, and when each unanswered one was sent.
+#[derive(Debug, Default)]
+pub(super) struct Requests {
+    /// Bumped for every new pair; replies for an older pair are dropped.
+    pub(super) generation: u64,
+    /// The id of the last request sent.
+    pub(super) next_id: u64,
+    /// The id of the result on screen.
+    pub(super) shown_id: u64,
+    /// Unanswered requests and when they were sent.
+    pub(super) sent: Vec<(u64, Instant)>,
+}
+
+/// How long the last result took: to draw, to transfer on the worker, and from its request to
+/// the screen.
+#[derive(Debug, Default)]
+pub(super) struct Timings {
+    /// Drawing the three views, GPU work waited for.
+    pub(super) draw: Option<Duration>,
+    /// The transfer on the worker.
+    pub(super) transfer: Option<Duration>,
+    /// From the request to the frame that shows its result.
+    pub(super) latency: Option<Duration>,
+}
+
 impl ViewerApp {
     /// Asks for the result of the current method and controls.
     pub(super) fn request_result(&mut self) {
@@ -23,11 +49,13 @@ impl ViewerApp {
                 }
             }
         };
-        self.next_id += 1;
-        self.sent.push((self.next_id, Instant::now()));
+        self.requests.next_id += 1;
+        self.requests
+            .sent
+            .push((self.requests.next_id, Instant::now()));
         self.worker.send(Job::Result {
-            generation: self.generation,
-            id: self.next_id,
+            generation: self.requests.generation,
+            id: self.requests.next_id,
             request,
         });
     }
@@ -37,7 +65,7 @@ impl ViewerApp {
             match reply {
                 Reply::Model(Ok((metadata, path))) => {
                     self.controls = Controls::reset(metadata.pose_pca.std.len());
-                    self.message = Some(format!("model {}", path.display()));
+                    self.status.message = Some(format!("model {}", path.display()));
                     self.model = ModelState::Ready {
                         metadata: Box::new(metadata),
                         path,
@@ -47,9 +75,9 @@ impl ViewerApp {
                     if let ModelState::Loading(path) = &self.model {
                         self.model = ModelState::Missing(format!("{}: unusable", path.display()));
                     }
-                    self.error = Some(e);
+                    self.status.error = Some(e);
                 }
-                Reply::Codes { generation, codes } if generation == self.generation => {
+                Reply::Codes { generation, codes } if generation == self.requests.generation => {
                     match codes {
                         Ok(codes) => {
                             self.codes = Some(codes);
@@ -57,7 +85,7 @@ impl ViewerApp {
                                 self.request_result();
                             }
                         }
-                        Err(e) => self.error = Some(e),
+                        Err(e) => self.status.error = Some(e),
                     }
                 }
                 Reply::Result {
@@ -65,18 +93,21 @@ impl ViewerApp {
                     id,
                     result,
                     elapsed,
-                } if generation == self.generation && id > self.shown_id => match result {
-                    Ok(mesh) => {
-                        self.shown_id = id;
-                        self.transfer_time = Some(elapsed);
-                        if let Some(pos) = self.sent.iter().position(|(i, _)| *i == id) {
-                            self.latency = Some(self.sent[pos].1.elapsed());
-                            self.sent.drain(..=pos);
+                } if generation == self.requests.generation && id > self.requests.shown_id => {
+                    match result {
+                        Ok(mesh) => {
+                            self.requests.shown_id = id;
+                            self.timings.transfer = Some(elapsed);
+                            if let Some(pos) = self.requests.sent.iter().position(|(i, _)| *i == id)
+                            {
+                                self.timings.latency = Some(self.requests.sent[pos].1.elapsed());
+                                self.requests.sent.drain(..=pos);
+                            }
+                            self.set_result(mesh);
                         }
-                        self.set_result(mesh);
+                        Err(e) => self.status.error = Some(e),
                     }
-                    Err(e) => self.error = Some(e),
-                },
+                }
                 _ => {} // a reply for a pair that is gone
             }
         }
