@@ -14,7 +14,7 @@ use std::path::Path;
 pub use obj::{read_obj, write_obj};
 pub use ply::{PlyEncoding, read_ply, write_ply};
 
-use crate::error::{GeomError, Result};
+use crate::error::{GeomError, MeshProblem, Result};
 use crate::mesh::Mesh;
 
 /// Reads an `.obj` or `.ply` mesh (extension case-insensitive).
@@ -88,10 +88,30 @@ fn origin(path: &Path) -> String {
     path.display().to_string()
 }
 
-/// The triangles of a polygon's corners, as a fan around the first corner: the one
-/// triangulation both readers use.
-fn fan<T: Copy>(corners: &[T]) -> impl Iterator<Item = [T; 3]> + '_ {
-    (1..corners.len().saturating_sub(1)).map(|i| [corners[0], corners[i], corners[i + 1]])
+/// Appends polygon `face`'s triangles to `faces`, a fan around its first corner, once every
+/// corner (0-based, as read) is checked to name one of `vertex_count` vertices: the one check
+/// and triangulation both readers use. The error names the face and its first bad corner.
+fn fan(
+    faces: &mut Vec<[u32; 3]>,
+    face: usize,
+    corners: &[i64],
+    vertex_count: usize,
+) -> std::result::Result<(), MeshProblem> {
+    if let Some(&index) = corners
+        .iter()
+        .find(|&&c| c < 0 || c as usize >= vertex_count)
+    {
+        return Err(MeshProblem::FaceIndexOutOfRange {
+            face,
+            index,
+            vertex_count,
+        });
+    }
+    let corner = |i: usize| corners[i] as u32;
+    faces.extend(
+        (1..corners.len().saturating_sub(1)).map(|i| [corner(0), corner(i), corner(i + 1)]),
+    );
+    Ok(())
 }
 
 #[cfg(test)]

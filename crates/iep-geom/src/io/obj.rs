@@ -10,7 +10,7 @@ use std::path::Path;
 use glam::Vec3;
 
 use super::{fan, open, origin};
-use crate::error::{GeomError, MeshProblem, Result};
+use crate::error::{GeomError, Result};
 use crate::fs::write_atomically;
 use crate::mesh::Mesh;
 
@@ -86,22 +86,12 @@ pub fn read_obj(path: &Path) -> Result<Mesh> {
     // Checked once every vertex is known: a face may name a vertex defined after it.
     let mut faces = Vec::with_capacity(polygons.len());
     for (face, polygon) in polygons.iter().enumerate() {
-        if let Some(&index) = polygon
-            .corners
-            .iter()
-            .find(|&&c| c < 0 || c as usize >= positions.len())
-        {
-            return Err(GeomError::InvalidMesh {
+        fan(&mut faces, face, &polygon.corners, positions.len()).map_err(|problem| {
+            GeomError::InvalidMesh {
                 origin: format!("{}, line {}", origin(path), polygon.line),
-                problem: MeshProblem::FaceIndexOutOfRange {
-                    face,
-                    index,
-                    vertex_count: positions.len(),
-                },
-            });
-        }
-        let corners: Vec<u32> = polygon.corners.iter().map(|&c| c as u32).collect();
-        faces.extend(fan(&corners));
+                problem,
+            }
+        })?;
     }
     Mesh::from_parts(positions, faces, &origin(path))
 }
@@ -135,6 +125,7 @@ pub fn write_obj(path: &Path, mesh: &Mesh) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::MeshProblem;
 
     fn read_text(text: &str) -> Result<Mesh> {
         let dir = tempfile::tempdir().unwrap();

@@ -13,7 +13,7 @@ use ply_rs_bw::ply::{
 use ply_rs_bw::writer::Writer;
 
 use super::{fan, open, origin};
-use crate::error::{GeomError, MeshProblem, Result};
+use crate::error::{GeomError, Result};
 use crate::fs::write_atomically;
 use crate::mesh::Mesh;
 
@@ -85,21 +85,12 @@ pub fn read_ply(path: &Path) -> Result<Mesh> {
                 corners.len()
             )));
         }
-        if let Some(&index) = corners
-            .iter()
-            .find(|&&c| c < 0 || c as usize >= positions.len())
-        {
-            return Err(GeomError::InvalidMesh {
+        fan(&mut faces, f, &corners, positions.len()).map_err(|problem| {
+            GeomError::InvalidMesh {
                 origin: origin(path),
-                problem: MeshProblem::FaceIndexOutOfRange {
-                    face: f,
-                    index,
-                    vertex_count: positions.len(),
-                },
-            });
-        }
-        let corners: Vec<u32> = corners.iter().map(|&c| c as u32).collect();
-        faces.extend(fan(&corners));
+                problem,
+            }
+        })?;
     }
     Mesh::from_parts(positions, faces, &origin(path))
 }
@@ -187,6 +178,7 @@ fn index_list(p: &Property) -> Option<Vec<i64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::MeshProblem;
 
     const HEADER: &str = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n\
         property float y\nproperty float z\nelement face 1\n\
