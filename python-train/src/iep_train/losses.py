@@ -91,8 +91,8 @@ def poisson_disk_sample(
     """``count`` vertices spread over the whole surface: :func:`poisson_disk_vertices` with a
     radius of about the spacing of ``count`` points over the mesh's area, shrunk until the
     throw yields at least ``count``, then the first ``count`` of the throw's random order."""
-    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
-    radius = float(np.sqrt(area.sum() / count))
+    area = iep_geom.mass_matrix(v, f).diagonal().sum()  # the lumped masses sum to the area
+    radius = float(np.sqrt(area / count))
     while len(chosen := poisson_disk_vertices(v, radius, rng)) < count:
         radius *= 0.8
     return chosen[:count]
