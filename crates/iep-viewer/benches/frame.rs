@@ -18,7 +18,8 @@ use iep_infer::Device;
 use iep_viewer::camera::OrbitCamera;
 use iep_viewer::inference::{Geometric, Transfer};
 use iep_viewer::offscreen::Offscreen;
-use iep_viewer::scene::{Controls, Loaded, PerRole, Role, Scene};
+use iep_viewer::role::{PerRole, Role};
+use iep_viewer::scene::{Controls, Loaded, Scene};
 
 const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets");
 

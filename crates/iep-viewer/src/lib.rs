@@ -12,7 +12,8 @@
 //! - [`app`]: the eframe window.
 //!
 //! ```
-//! use iep_viewer::scene::{ColourMap, Loaded, Role, Scene};
+//! use iep_viewer::role::Role;
+//! use iep_viewer::scene::{ColourMap, Loaded, Scene};
 //! let sphere = std::sync::Arc::new(iep_geom::primitives::icosphere(2));
 //! let loaded = Loaded { mesh: sphere, path: "sphere".into() };
 //! let scene = Scene { pose: loaded.clone(), shape: loaded, result: None };

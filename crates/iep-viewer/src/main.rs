@@ -12,7 +12,8 @@ use iep_viewer::app::{Options, ViewerApp};
 use iep_viewer::camera::OrbitCamera;
 use iep_viewer::inference::{Geometric, Transfer};
 use iep_viewer::offscreen::Offscreen;
-use iep_viewer::scene::{ColourMap, Controls, Loaded, Method, PerRole, Role, Scene};
+use iep_viewer::role::{PerRole, Role};
+use iep_viewer::scene::{ColourMap, Controls, Loaded, Method, Scene};
 
 #[derive(Parser, Debug)]
 #[command(version, about)]

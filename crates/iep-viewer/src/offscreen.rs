@@ -6,7 +6,8 @@ use image::RgbaImage;
 use crate::camera::OrbitCamera;
 use crate::headless::headless_device;
 use crate::render::{RenderError, Renderer};
-use crate::scene::{ColourMap, PerRole, Scene};
+use crate::role::PerRole;
+use crate::scene::{ColourMap, Scene};
 use crate::views::Views;
 
 /// A headless device with the renderer and the views, for many frames.

@@ -8,7 +8,7 @@ use iep_geom::{Connectivity, GeodesicGraph, Mesh};
 use iep_infer::{PoseCode, PosePca};
 
 use crate::colormap::{self, Legend};
-pub use crate::role::{PerRole, Role};
+use crate::role::Role;
 
 /// A per-vertex colour map.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]

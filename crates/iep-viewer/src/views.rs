@@ -7,7 +7,7 @@ use image::RgbaImage;
 use crate::camera::OrbitCamera;
 use crate::headless::side_by_side;
 use crate::render::{GpuMesh, RenderError, Renderer, ViewTarget, ViewUniforms};
-use crate::scene::{PerRole, Role};
+use crate::role::{PerRole, Role};
 
 /// Targets, uniforms and meshes of the three views, all of one size.
 pub struct Views {

@@ -13,7 +13,8 @@ use iep_viewer::camera::OrbitCamera;
 use iep_viewer::inference::{Geometric, Transfer};
 use iep_viewer::offscreen::Offscreen;
 use iep_viewer::render::BACKGROUND;
-use iep_viewer::scene::{ColourMap, Controls, Loaded, PerRole, Role, Scene};
+use iep_viewer::role::{PerRole, Role};
+use iep_viewer::scene::{ColourMap, Controls, Loaded, Scene};
 use image::RgbaImage;
 
 const W: u32 = 200;
