@@ -22,8 +22,8 @@ use crate::mesh::Mesh;
 /// Errors name the file and the line: an unparsable number or a face with fewer than three
 /// corners is a [`GeomError::Parse`]; a corner that names no vertex (index 0, one past the
 /// vertex list, a relative index before the first vertex) is, as in every reader, a
-/// [`GeomError::InvalidMesh`] with [`MeshProblem::FaceIndexOutOfRange`] (the face counted in
-/// `f` lines, the vertex from 0), its origin the file and line.
+/// [`GeomError::InvalidMesh`] with [`crate::MeshProblem::FaceIndexOutOfRange`] (the face
+/// counted in `f` lines, the vertex from 0), its origin the file and line.
 pub fn read_obj(path: &Path) -> Result<Mesh> {
     let reader = BufReader::new(open(path)?);
     let mut positions = Vec::new();
