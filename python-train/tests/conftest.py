@@ -1,15 +1,41 @@
+import json
+from dataclasses import replace
 from pathlib import Path
 
 import iep_geom
 import numpy as np
 import pytest
 
+from iep_train.config import TRAIN_CONFIGS, TrainConfig
 from iep_train.data.synth import SynthConfig, generate
 
 REPO = Path(__file__).resolve().parents[2]
 
 #: A small synthetic set: 3 subjects in the named poses and 2 random ones, 2,500 vertices.
 SMALL = SynthConfig(subjects=3, random_poses=2, topology="2500", seed=11, preview_count=4)
+
+
+#: Tiny D_Lap and geodesic patches and few smoothing steps, so that a test iteration is fast.
+TINY = replace(
+    TRAIN_CONFIGS["cpu"],
+    stages=(2, 2, 2),
+    batch_size=2,
+    extrinsic_references=2,
+    extrinsic_points=24,
+    extrinsic_patches=2,
+    extrinsic_patch_size=16,
+    max_smoothing=4,
+    intrinsic_seeds=2,
+    intrinsic_patch_size=40,
+    checkpoint_every=1000,
+    log_every=1,
+)
+
+
+def config_file(tmp_path: Path, config: TrainConfig = TINY) -> str:
+    path = tmp_path / "tiny.json"
+    path.write_text(json.dumps(config.to_json()))
+    return str(path)
 
 
 @pytest.fixture(scope="session")

@@ -18,6 +18,7 @@ from iep_train.data.bodies import (
     sample_subjects,
     topology,
 )
+from iep_train.data.layouts import DataSpec, training_set
 from iep_train.data.loaders import (
     Dfaust,
     Faust,
@@ -25,7 +26,6 @@ from iep_train.data.loaders import (
     PackedMeshes,
     SyntheticBodies,
     pack,
-    training_set,
 )
 from iep_train.data.poses import JOINT_LIMITS, POSES, Pose, mirror, named_poses, random_pose
 from iep_train.data.synth import SynthConfig, generate, pose_family
@@ -308,13 +308,13 @@ def test_obj_folder_with_mirroring(tmp_path: Path) -> None:
 def test_a_packed_set_holds_the_split_and_trains_like_the_folder(synth_set: Path, tmp_path) -> None:
     folder = SyntheticBodies(synth_set, "train")
     path = pack(folder, tmp_path / "train.npz")
-    packed = training_set(path)
+    packed = training_set(DataSpec(path))
     assert packed.names == folder.names and len(packed) == len(folder)
     np.testing.assert_array_equal(packed.faces, folder.faces)
     for i in [0, len(folder) - 1]:
         np.testing.assert_array_equal(packed.vertices(i), folder.vertices(i))
-    with pytest.raises(ValueError, match="carries no labels"):
-        training_set(path, labels=True)
+    with pytest.raises(ValueError, match="training split without labels"):
+        training_set(DataSpec(path), labels=True)
 
 
 def test_a_bad_packed_file_is_named(tmp_path) -> None:

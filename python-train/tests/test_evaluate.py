@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from iep_train.data.bodies import SubjectRanges
+from iep_train.data.layouts import DataSpec
 from iep_train.data.loaders import SyntheticBodies
 from iep_train.data.synth import SynthConfig, generate
 from iep_train.evaluate import (
@@ -71,7 +72,7 @@ def test_an_oracle_scores_zero_and_the_baseline_what_iep_geom_says(
     def oracle(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
         return truth[(pose.tobytes(), shape.tobytes())]
 
-    report = evaluate({"oracle": (oracle, {})}, test_set, tmp_path, pair_count=8, seed=3)
+    report = evaluate({"oracle": (oracle, {})}, DataSpec(test_set), tmp_path, pair_count=8, seed=3)
     assert json.loads((tmp_path / "report.json").read_text()) == report
     assert (tmp_path / "report.png").stat().st_size > 1000
     for split in SPLITS:
@@ -158,7 +159,7 @@ MEASURED = {
 def test_the_geometric_transfer_reproduces_the_measured_figures(
     test_set: Path, tmp_path: Path
 ) -> None:
-    report = evaluate({}, test_set, tmp_path, pair_count=48, seed=0, picture_pairs=1)
+    report = evaluate({}, DataSpec(test_set), tmp_path, pair_count=48, seed=0, picture_pairs=1)
     rows = report["models"]
     for name, figures in MEASURED.items():
         tolerance = (lambda x: 0.002) if name == GEOMETRIC else (lambda x: 0.1 * x)

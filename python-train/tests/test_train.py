@@ -20,35 +20,14 @@ import iep_geom
 import numpy as np
 import pytest
 import torch
-from conftest import REPO
+from conftest import REPO, TINY, config_file
 
-from iep_train.config import TRAIN_CONFIGS, TrainConfig
+from iep_train.config import TrainConfig
+from iep_train.data.layouts import DataSpec
 from iep_train.distributed import Distributed
 from iep_train.export import export_run
 from iep_train.model import CONFIGS, Encoder, Generator
 from iep_train.train import Trainer, main
-
-#: Tiny D_Lap and geodesic patches and few smoothing steps, so that a test iteration is fast.
-TINY = replace(
-    TRAIN_CONFIGS["cpu"],
-    stages=(2, 2, 2),
-    batch_size=2,
-    extrinsic_references=2,
-    extrinsic_points=24,
-    extrinsic_patches=2,
-    extrinsic_patch_size=16,
-    max_smoothing=4,
-    intrinsic_seeds=2,
-    intrinsic_patch_size=40,
-    checkpoint_every=1000,
-    log_every=1,
-)
-
-
-def config_file(tmp_path: Path, config: TrainConfig = TINY) -> str:
-    path = tmp_path / "tiny.json"
-    path.write_text(json.dumps(config.to_json()))
-    return str(path)
 
 
 def data_out(data: Path, run: Path) -> list[str]:
@@ -76,7 +55,7 @@ def assert_states_equal(a: object, b: object, where: str = "") -> None:
 
 def test_stages_switch_the_losses_on_and_ablations_off(synth_set: Path, tmp_path: Path) -> None:
     def keys_by_stage(config: TrainConfig) -> list[set[str]]:
-        trainer = Trainer(config, synth_set, tmp_path, Distributed())
+        trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
         seen = []
         for _ in range(config.iterations):
             seen.append(set(trainer.step()))
@@ -101,7 +80,7 @@ def test_stages_switch_the_losses_on_and_ablations_off(synth_set: Path, tmp_path
 def test_random_seeds_ablation_changes_the_geodesic_patches(
     synth_set: Path, tmp_path: Path
 ) -> None:
-    trainer = Trainer(TINY, synth_set, tmp_path, Distributed())
+    trainer = Trainer(TINY, DataSpec(synth_set), tmp_path, Distributed())
     pose, shape, _ = trainer.batches.draw()
     with torch.no_grad():
         swap = trainer.nets.generator(trainer.nets.encoder(pose), shape)
@@ -114,7 +93,7 @@ def test_random_seeds_ablation_changes_the_geodesic_patches(
 def test_the_teacher_targets_are_the_correspondence_transfer_and_codes_see_shuffled_subsets(
     synth_set: Path, tmp_path: Path
 ) -> None:
-    trainer = Trainer(replace(TINY, teacher=True), synth_set, tmp_path, Distributed())
+    trainer = Trainer(replace(TINY, teacher=True), DataSpec(synth_set), tmp_path, Distributed())
     pose, shape, _ = trainer.batches.draw()
     faces = trainer.batches.faces
     targets = trainer.teacher_targets(pose, shape)
@@ -139,7 +118,7 @@ def test_the_teacher_targets_are_the_correspondence_transfer_and_codes_see_shuff
 @pytest.mark.parametrize("term", ["teacher", "self_supervision"])
 def test_the_label_free_targets_are_learnt(synth_set: Path, tmp_path: Path, term: str) -> None:
     config = replace(TINY, stages=(40, 0, 0), lr=1e-3, use_gan=False, **{term: True})
-    trainer = Trainer(config, synth_set, tmp_path, Distributed())
+    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
     taught = []
     for _ in range(40):
         taught.append(trainer.step()[term])
@@ -149,7 +128,7 @@ def test_the_label_free_targets_are_learnt(synth_set: Path, tmp_path: Path, term
 
 def test_thirty_iterations_lower_the_reconstruction_loss(synth_set: Path, tmp_path: Path) -> None:
     config = replace(TINY, stages=(30, 0, 0), lr=1e-3)
-    trainer = Trainer(config, synth_set, tmp_path, Distributed())
+    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
     rec = []
     for _ in range(30):
         rec.append(trainer.step()["rec"])
@@ -215,7 +194,7 @@ def test_unsupervised_training_never_reads_ground_truth(synth_set: Path, tmp_pat
 
 def test_supervised_reference_learns_the_pairs(synth_set: Path, tmp_path: Path) -> None:
     config = replace(TINY, stages=(30, 0, 0), lr=1e-3, supervised=True)
-    trainer = Trainer(config, synth_set, tmp_path, Distributed())
+    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
     pose, shape, truth = trainer.batches.draw()
     ds = trainer.batches
     for p, s, t in zip(pose, shape, truth, strict=True):
@@ -289,7 +268,7 @@ def test_export_of_a_run_matches_the_eager_ema(synth_set: Path, tmp_path: Path) 
 
 def test_an_early_ema_follows_the_network_not_its_initialisation(synth_set, tmp_path) -> None:
     config = replace(TINY, stages=(20, 0, 0), lr=1e-3)
-    trainer = Trainer(config, synth_set, tmp_path, Distributed())
+    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
     initial = [p.detach().clone() for p in trainer.nets.generator.parameters()]
     for _ in range(20):
         trainer.step()

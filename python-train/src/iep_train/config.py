@@ -11,6 +11,7 @@ from pathlib import Path
 import iep_geom
 
 from iep_train.atomic import write_text
+from iep_train.data.layouts import DataSpec, add_data_arguments, data_spec
 
 
 @dataclass(frozen=True)
@@ -108,19 +109,22 @@ TRAIN_CONFIGS = {
 TRAIN_CONFIGS["cpu-wide"] = replace(TRAIN_CONFIGS["cpu"], model="cpu-wide")
 
 
-def write_config(run: Path, config: TrainConfig, data: Path) -> None:
-    """Writes the run folder's ``config.json``: the data path and the full config."""
-    text = json.dumps({"data": str(data), **config.to_json()}, indent=2) + "\n"
+def write_config(run: Path, config: TrainConfig, data: DataSpec) -> None:
+    """Writes the run folder's ``config.json``: the data (path, layout, held-out labels) and
+    the full config."""
+    text = json.dumps({**data.to_json(), **config.to_json()}, indent=2) + "\n"
     write_text(run / "config.json", text)
 
 
-def read_config(run: Path) -> tuple[TrainConfig, Path]:
-    """A run folder's config and data path."""
+def read_config(run: Path) -> tuple[TrainConfig, DataSpec]:
+    """A run folder's config and data."""
     path = run / "config.json"
     if not path.exists():
         raise ValueError(f"{run}: not a run folder (no config.json)")
     data = json.loads(path.read_text())
-    return TrainConfig.from_json({k: v for k, v in data.items() if k != "data"}), Path(data["data"])
+    spec_keys = DataSpec(Path()).to_json().keys()
+    config = TrainConfig.from_json({k: v for k, v in data.items() if k not in spec_keys})
+    return config, DataSpec.from_json(data)
 
 
 def parse_args(argv: list[str] | None, description: str) -> argparse.Namespace:
@@ -135,10 +139,10 @@ def parse_args(argv: list[str] | None, description: str) -> argparse.Namespace:
         default="cpu",
         help=f"a named config ({', '.join(TRAIN_CONFIGS)}) or a config.json",
     )
-    parser.add_argument(
-        "--data",
-        type=Path,
-        help="a synthetic set (python -m iep_train.data synth) or a packed .npz (... pack)",
+    add_data_arguments(
+        parser,
+        "the training data: a synthetic set (python -m iep_train.data synth), a FAUST, DFAUST "
+        "or OBJ folder, or a packed .npz (python -m iep_train.data pack)",
     )
     parser.add_argument("--out", type=Path, help="the run folder to create")
     parser.add_argument("--resume", type=Path, metavar="RUN", help="continue a run folder")
@@ -203,7 +207,7 @@ def parse_args(argv: list[str] | None, description: str) -> argparse.Namespace:
     return args
 
 
-def configure(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path | None]:
+def configure(args: argparse.Namespace) -> tuple[TrainConfig, DataSpec, Path | None]:
     """The run's config, data and folder (none for ``--profile`` without ``--out``) from the
     command line."""
     if args.resume is not None:
@@ -214,7 +218,7 @@ def configure(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path | None]
             config = TRAIN_CONFIGS[args.config]
         else:
             config = TrainConfig.from_json(json.loads(Path(args.config).read_text()))
-        data, run = args.data, args.out
+        data, run = data_spec(args), args.out
         overrides = {
             "seed": args.seed,
             "supervised": args.supervised or None,
@@ -232,4 +236,4 @@ def configure(args: argparse.Namespace) -> tuple[TrainConfig, Path, Path | None]
         config = replace(config, stages=tuple(args.stages))
     if args.checkpoint_every is not None:
         config = replace(config, checkpoint_every=args.checkpoint_every)
-    return config, Path(data), Path(run) if run is not None else None
+    return config, data, Path(run) if run is not None else None

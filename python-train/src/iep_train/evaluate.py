@@ -1,23 +1,26 @@
-"""Evaluation on a synthetic set's test splits.
+"""Evaluation on a dataset's test splits, in any layout the loaders read.
 
     python -m iep_train.evaluate model.pt --data DATA --reference supervised=sup.pt --out DIR
     python -m iep_train.evaluate --data DATA --out DIR        # the geometric rows alone
+    python -m iep_train.evaluate model.pt --data FAUST --holdout-subjects 8 9 --out DIR
 
-For each test split (``unseen_subjects``: held-out subjects in seen poses; ``unseen_poses``;
-``unseen_both``) it draws pairs (pose source: subject s¹ in pose p; shape source: subject
-s² ≠ s¹ in pose q ≠ p) whose ground truth, s² in pose p, is in the split, and measures for each
-row the disentanglement error (mean vertex L2 to the ground truth after bounding-box
-centring, in the mesh units), PMD (×10⁻⁴), the mean relative edge-length error to the ground
-truth (identity: the intrinsic shape) and the geodesic distortion of the result against the
-shape source (``iep_geom``). Rows: the two trivial answers ("shape unchanged" and "pose source
-copied", centred on the shape source), the geometric transfer through vertex correspondence
-(``iep_geom.correspondence_transfer``, no model), the model and any ``--reference`` models (a
-supervised reference is labelled so by its own metadata), each raw and refined (its result
-carried back onto the shape source's own edges by the correspondence transfer, as ``iep`` and
-the viewer do by default), and with ``--shuffled-half`` also from a pose source given as a
-random half of its vertices in a random order (no correspondence left to lean on). Writes
-``report.json`` and ``report.png`` (pose source | shape source | results | ground truth).
-Ground truth is read here, and only here.
+The protocol is the layout's (:mod:`iep_train.data.layouts`: a synthetic set's own splits;
+FAUST's subjects × poses; DFAUST's subjects × sequences at LIMP's frames; a labelled OBJ
+folder), and the report names it. For each test split (``unseen_subjects``: held-out subjects
+in seen poses; ``unseen_poses``; ``unseen_both``) it draws pairs (pose source: subject s¹ in
+pose p; shape source: subject s² ≠ s¹ in pose q ≠ p) whose ground truth, s² in pose p, is in
+the split, and measures for each row the disentanglement error (mean vertex L2 to the ground
+truth after bounding-box centring, in the mesh units), PMD (×10⁻⁴), the mean relative edge-
+length error to the ground truth (identity: the intrinsic shape) and the geodesic distortion of
+the result against the shape source (``iep_geom``). Rows: the two trivial answers ("shape
+unchanged" and "pose source copied", centred on the shape source), the geometric transfer
+through vertex correspondence (``iep_geom.correspondence_transfer``, no model), the model and
+any ``--reference`` models (a supervised reference is labelled so by its own metadata), each
+raw and refined (its result carried back onto the shape source's own edges by the
+correspondence transfer, as ``iep`` and the viewer do by default), and with ``--shuffled-half``
+also from a pose source given as a random half of its vertices in a random order (no
+correspondence left to lean on). Writes ``report.json`` and ``report.png`` (pose source | shape
+source | results | ground truth). Ground truth is read here, and only here.
 """
 
 from __future__ import annotations
@@ -35,9 +38,11 @@ from tqdm import tqdm
 
 from iep_train.atomic import write_text
 from iep_train.data import bounding_box_centre
-from iep_train.data.loaders import SyntheticBodies
+from iep_train.data.layouts import DataSpec, add_data_arguments, data_spec, open_split, protocol
+from iep_train.data.loaders import MeshDataset
 from iep_train.data.preview import render_grid
 
+#: The test splits every layout's protocol has.
 SPLITS = ("unseen_subjects", "unseen_poses", "unseen_both")
 #: The row names of the two trivial answers and of the geometric transfer.
 UNCHANGED = "shape unchanged"
@@ -109,7 +114,7 @@ def model_rows(
     return rows
 
 
-def pairs(dataset: SyntheticBodies, count: int, rng: np.random.Generator) -> np.ndarray:
+def pairs(dataset: MeshDataset, count: int, rng: np.random.Generator) -> np.ndarray:
     """Up to ``count`` (pose source, shape source, ground truth) index triples of a labelled
     split, drawn without repetition."""
     index = {
@@ -150,7 +155,7 @@ def load_model(path: Path) -> tuple[Transfer, dict]:
 
 
 def measure(
-    transfer: Transfer, dataset: SyntheticBodies, triples: np.ndarray
+    transfer: Transfer, dataset: MeshDataset, triples: np.ndarray
 ) -> tuple[dict[str, float], list[np.ndarray]]:
     """Mean metrics of one model over the triples, and its results."""
     errors, pmds, edges, distortions, results = [], [], [], [], []
@@ -174,7 +179,7 @@ def measure(
 
 def evaluate(
     models: dict[str, tuple[Transfer, dict]],
-    data: Path,
+    data: DataSpec,
     out: Path,
     pair_count: int = 64,
     seed: int = 0,
@@ -187,7 +192,14 @@ def evaluate(
     source where ``half``)."""
     out.mkdir(parents=True, exist_ok=True)
     rows = BASELINES | model_rows(models, half, seed)
-    report: dict = {"data": str(data), "pairs_per_split": pair_count, "seed": seed, "models": {}}
+    data = data.resolved()
+    report: dict = {
+        "data": str(data.path),
+        "protocol": protocol(data),
+        "pairs_per_split": pair_count,
+        "seed": seed,
+        "models": {},
+    }
     for name, (_, metadata) in rows.items():
         training = metadata.get("training", {})
         report["models"][name] = {
@@ -199,7 +211,7 @@ def evaluate(
     picture: list[tuple[np.ndarray, np.ndarray, str]] = []
     rng = np.random.default_rng(seed)
     for split in tqdm(SPLITS, desc="evaluate"):
-        dataset = SyntheticBodies(data, split, labels=True)
+        dataset = open_split(data, split, labels=True)
         triples = pairs(dataset, pair_count, rng)
         if len(triples) == 0:
             continue
@@ -245,7 +257,7 @@ def table(report: dict) -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m iep_train.evaluate",
         description=__doc__,
@@ -257,7 +269,9 @@ def main() -> None:
         nargs="?",
         help="an exported model (.pt); without one, only the baselines and the geometric row",
     )
-    parser.add_argument("--data", type=Path, required=True, help="a synthetic set")
+    add_data_arguments(
+        parser, "the test data: a synthetic set, a FAUST, DFAUST or labelled OBJ folder"
+    )
     parser.add_argument(
         "--reference",
         action="append",
@@ -274,19 +288,21 @@ def main() -> None:
         help="also measure each model from a random half of the pose source's vertices",
     )
     parser.add_argument("--out", type=Path, required=True, help="folder for report.json/.png")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
+    if args.data is None:
+        parser.error("--data is required")
     try:
+        spec = data_spec(args)
         models = {args.name: load_model(args.model)} if args.model else {}
         for item in args.reference:
             name, sep, path = item.partition("=")
             if not sep or not name or not path:
                 parser.error(f"--reference {item!r}: expected NAME=MODEL")
             models[name] = load_model(Path(path))
-        report = evaluate(
-            models, args.data, args.out, args.pairs, args.seed, half=args.shuffled_half
-        )
+        report = evaluate(models, spec, args.out, args.pairs, args.seed, half=args.shuffled_half)
     except (ValueError, OSError) as e:
         raise SystemExit(f"error: {e}") from e
+    print(f"protocol: {report['protocol']}")
     print(table(report))
     print(f"{args.out / 'report.json'}, {args.out / 'report.png'}")
 

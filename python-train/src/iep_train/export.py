@@ -34,7 +34,7 @@ from torch.optim.swa_utils import AveragedModel
 from iep_train.atomic import atomic_path
 from iep_train.config import read_config
 from iep_train.data.batches import normalisation_scale
-from iep_train.data.loaders import training_set
+from iep_train.data.layouts import training_set
 from iep_train.model import CONFIGS, Encoder, Generator, ModelConfig
 
 #: Bumped on any change to the exported module's interface or metadata.
@@ -148,7 +148,8 @@ def export_run(run: Path, out: Path, evaluation: dict | None = None) -> Path:
         model,
         scale=state["scale"],
         training={
-            "data": str(data),
+            "data": str(data.path),
+            "data_format": data.resolved().format,
             "vertex_count": state["vertex_count"],
             "trained": True,
             "iterations": state["iteration"],
@@ -184,7 +185,7 @@ def export_untrained(name: str, data: Path, out: Path, seed: int) -> Path:
     )
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m iep_train.export",
         description=__doc__,
@@ -203,7 +204,7 @@ def main() -> None:
     parser.add_argument("--evaluation", type=Path, help="a report.json to embed in the metadata")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("-o", "--out", type=Path, required=True)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     if (args.run is None) == (args.untrained is None):
         parser.error("give a run folder or --untrained CONFIG")
     try:

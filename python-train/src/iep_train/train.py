@@ -7,7 +7,8 @@
 Three stages, their lengths in the config: (1) reconstruction ``G(E(x), x) ≈ x`` with its GAN
 loss; (2) plus the swap ``G(E(x¹), x²)``, its GAN loss and the extrinsic (co-occurrence) loss;
 (3) plus the intrinsic (regional geodesic) loss, re-ranked every iteration. Unsupervised: the
-training data are read with ``labels=False``; the ground-truth file is never opened. The
+training data are read with ``labels=False``; the ground-truth file is never opened (FAUST,
+DFAUST and labelled OBJ folders: labels choose the training split, and no loss sees them). The
 ``--supervised`` switch trains the NPT-style reference instead (``‖G(E(x¹), x²) − y‖²`` against
 the ground-truth pair ``y``), the one path that reads labels; its runs say so in their config.
 
@@ -47,6 +48,7 @@ from iep_train.atomic import atomic_path
 from iep_train.config import TrainConfig, configure, parse_args, write_config
 from iep_train.data import bounding_box_centre
 from iep_train.data.batches import Batches
+from iep_train.data.layouts import DataSpec
 from iep_train.distributed import Distributed
 from iep_train.model import CONFIGS, Networks
 from iep_train.profile import Profile
@@ -71,8 +73,8 @@ class Step:
 class Trainer:
     """One run: the networks, the data, the schedule, and one method per step."""
 
-    def __init__(self, config: TrainConfig, data: Path, run: Path, group: Distributed) -> None:
-        self.config, self.data, self.run, self.group = config, Path(data), Path(run), group
+    def __init__(self, config: TrainConfig, data: DataSpec, run: Path, group: Distributed) -> None:
+        self.config, self.data, self.run, self.group = config, data.resolved(), Path(run), group
         self.model_config = CONFIGS[config.model]
         torch.manual_seed(config.seed)
         self.nets = Networks.create(config, self.model_config, group.device)
@@ -98,7 +100,7 @@ class Trainer:
             "format": CHECKPOINT_FORMAT,
             "iteration": self.iteration,
             "config": self.config.to_json(),
-            "data": str(self.data),
+            "data": str(self.data.path),
             "scale": self.batches.scale,
             "vertex_count": int(self.batches.meshes.shape[1]),
             "rng": self.group.gather(rng),
@@ -357,7 +359,7 @@ def _interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
-def profile(config: TrainConfig, data: Path, run: Path, iterations: int) -> str:
+def profile(config: TrainConfig, data: DataSpec, run: Path, iterations: int) -> str:
     """The per-part time table of ``iterations`` iterations in the config's last stage (so that
     every term it has is on), after one untimed warm-up iteration."""
     trainer = Trainer(config, data, run, Distributed())

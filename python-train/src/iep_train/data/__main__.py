@@ -1,5 +1,6 @@
-"""``python -m iep_train.data``: generate the synthetic set, pack a split into one ``.npz``,
-rebuild a topology's mapping file, or write the bundled sample meshes."""
+"""``python -m iep_train.data``: generate the synthetic set, write it in a public dataset's
+layout, pack a split into one ``.npz``, rebuild a topology's mapping file, or write the bundled
+sample meshes."""
 
 from __future__ import annotations
 
@@ -9,11 +10,12 @@ from dataclasses import fields
 from pathlib import Path
 
 from iep_train.data.bodies import TOPOLOGIES, SubjectRanges, build_topology, save_topology
+from iep_train.data.layout_writers import LAYOUTS, write_layout
 from iep_train.data.loaders import SyntheticBodies, pack
-from iep_train.data.synth import SynthConfig, generate, write_samples
+from iep_train.data.synth import KINDS, SynthConfig, generate, write_samples
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m iep_train.data", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
     synth = commands.add_parser("synth", help="generate the synthetic body dataset")
@@ -26,7 +28,17 @@ def main() -> None:
         default=defaults.random_poses,
         help="random poses within joint limits, beside the named library",
     )
-    synth.add_argument("--topology", choices=sorted(TOPOLOGIES), default=defaults.topology)
+    synth.add_argument(
+        "--kind",
+        choices=sorted(KINDS),
+        default=defaults.kind,
+        help="bodies, or left hands cut from them (on the 778-vertex hand topology)",
+    )
+    synth.add_argument(
+        "--topology",
+        choices=sorted(TOPOLOGIES),
+        help=f"default: {defaults.topology} for bodies, hand for hands",
+    )
     synth.add_argument("--seed", type=int, default=defaults.seed)
     for field in fields(SubjectRanges):
         synth.add_argument(
@@ -37,6 +49,12 @@ def main() -> None:
             default=field.default,
             help=f"anny {field.name} range in [0, 1] (default: %(default)s)",
         )
+    export = commands.add_parser(
+        "export", help="write a synthetic set as FAUST, DFAUST or an OBJ folder ship"
+    )
+    export.add_argument("--layout", choices=LAYOUTS, required=True)
+    export.add_argument("--from", dest="source", type=Path, required=True, help="a synthetic set")
+    export.add_argument("--out", type=Path, required=True)
     packer = commands.add_parser("pack", help="one split of a synthetic set as one .npz")
     packer.add_argument("--data", type=Path, required=True, help="a synthetic set")
     packer.add_argument("--split", default="train")
@@ -45,26 +63,40 @@ def main() -> None:
     topo.add_argument("name", choices=sorted(TOPOLOGIES))
     samples = commands.add_parser("samples", help="write the viewer's a.obj and b.obj")
     samples.add_argument("--out", type=Path, default=Path("assets"))
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
 
     start = time.perf_counter()
     if args.command == "synth":
         config = SynthConfig(
+            kind=args.kind,
             subjects=args.subjects,
             random_poses=args.random_poses,
-            topology=args.topology,
+            topology=args.topology or ("hand" if args.kind == "hand" else defaults.topology),
             seed=args.seed,
             subject_ranges=SubjectRanges(
                 **{f.name: tuple(getattr(args, f.name)) for f in fields(SubjectRanges)}
             ),
         )
-        dataset = generate(args.out, config)
+        try:
+            dataset = generate(args.out, config)
+        except ValueError as e:
+            raise SystemExit(f"error: {e}") from e
         size = sum(p.stat().st_size for p in args.out.rglob("*") if p.is_file())
         counts = ", ".join(f"{k} {len(v)}" for k, v in dataset["splits"].items())
         print(
             f"{args.out}: {dataset['subjects']} subjects × {dataset['poses']} poses on "
             f"{dataset['vertices']} vertices ({counts}); {size / 1e6:.1f} MB; "
             f"{time.perf_counter() - start:.1f} s; preview {args.out / 'preview.png'}"
+        )
+    elif args.command == "export":
+        try:
+            written = write_layout(args.layout, args.source, args.out)
+        except ValueError as e:
+            raise SystemExit(f"error: {e}") from e
+        size = sum(p.stat().st_size for p in written)
+        print(
+            f"{args.out}: {len(written)} files in the {args.layout} layout, {size / 1e6:.1f} MB; "
+            f"{time.perf_counter() - start:.1f} s"
         )
     elif args.command == "pack":
         dataset = SyntheticBodies(args.data, args.split)

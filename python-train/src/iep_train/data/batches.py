@@ -3,15 +3,13 @@ pairs drawn from them."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import torch
 from torch import Tensor
 
 from iep_train.config import TrainConfig
 from iep_train.data import bounding_box_centre
-from iep_train.data.loaders import training_set
+from iep_train.data.layouts import DataSpec, training_set
 
 
 def normalisation_scale(meshes: np.ndarray) -> float:
@@ -33,7 +31,9 @@ class Batches:
     """Random pose / shape source batches from the training meshes (and, for the supervised
     reference, the ground-truth pairs), from a seeded numpy generator."""
 
-    def __init__(self, data: Path, config: TrainConfig, rank: int, device: torch.device) -> None:
+    def __init__(
+        self, data: DataSpec, config: TrainConfig, rank: int, device: torch.device
+    ) -> None:
         dataset = training_set(data, labels=config.supervised)
         self.faces = dataset.faces
         self.meshes_raw = np.stack([dataset.vertices(i) for i in range(len(dataset))])

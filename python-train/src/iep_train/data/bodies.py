@@ -21,8 +21,27 @@ REPO = Path(__file__).resolve().parents[4]
 CACHE = Path(os.environ.get("IEP_CACHE_DIR", REPO / ".cache"))
 TOPOLOGY_DIR = Path(__file__).resolve().parent / "topologies"
 
-#: The fixed topologies: SMPL's vertex count, and one sized for CPU training.
-TOPOLOGIES = {"6890": 6890, "2500": 2500}
+#: The bones of anny's left hand: the wrist (the palm), the metacarpals and the fingers (1 the
+#: thumb … 5 the little finger, three bones each).
+HAND_BONES = (
+    "wrist.L",
+    *(f"metacarpal{i}.L" for i in range(1, 5)),
+    *(f"finger{i}-{j}.L" for i in range(1, 6) for j in (1, 2, 3)),
+)
+
+
+@dataclass(frozen=True)
+class Region:
+    """What a fixed topology covers: ``vertices`` decimated vertices on the whole body, or on
+    the part that ``bones`` carry at least half the skinning weight of."""
+
+    vertices: int
+    bones: tuple[str, ...] | None = None
+
+
+#: The fixed topologies: SMPL's vertex count, one sized for CPU training, and the left hand
+#: with MANO's vertex count.
+TOPOLOGIES = {"6890": Region(6890), "2500": Region(2500), "hand": Region(778, HAND_BONES)}
 
 
 @dataclass(frozen=True)
@@ -85,9 +104,9 @@ def reference_faces() -> np.ndarray:
     return faces
 
 
-def pose_bodies(subject: Subject, poses: list[Pose]) -> np.ndarray:
-    """Full-resolution vertices ``(len(poses), 13348, 3)`` of one subject in each pose, in
-    metres, as float64."""
+def run_anny(subject: Subject, poses: list[Pose]) -> dict:
+    """anny's outputs for one subject in each pose (``vertices``, ``rest_bone_heads``,
+    ``rest_bone_poses``, …), as float64 numpy arrays."""
     import torch
 
     model = anny_model()
@@ -99,7 +118,13 @@ def pose_bodies(subject: Subject, poses: list[Pose]) -> np.ndarray:
     }
     with torch.no_grad():
         out = model(pose_parameters=params.to(model.dtype), phenotype_kwargs=phenotype)
-    return out["vertices"].detach().double().numpy()
+    return {k: v.detach().double().numpy() for k, v in out.items()}
+
+
+def pose_bodies(subject: Subject, poses: list[Pose]) -> np.ndarray:
+    """Full-resolution vertices ``(len(poses), 13348, 3)`` of one subject in each pose, in
+    metres, as float64."""
+    return run_anny(subject, poses)["vertices"]
 
 
 @dataclass(frozen=True)
@@ -157,18 +182,48 @@ def decimate(vertices: np.ndarray, faces: np.ndarray, target: int) -> tuple[np.n
     raise RuntimeError(f"could not decimate to exactly {target} vertices (last: {len(v)})")
 
 
+def region_faces(bones: tuple[str, ...] | None) -> np.ndarray:
+    """Indices into :func:`reference_faces` of the faces whose three vertices carry at least
+    half their skinning weight on ``bones`` (every face for ``None``), the largest connected
+    piece of them."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    faces = reference_faces()
+    if bones is None:
+        return np.arange(len(faces))
+    model = anny_model()
+    ids = [model.bone_labels.index(b) for b in bones]
+    weights = model.vertex_bone_weights.double().numpy()
+    on_bones = (weights * np.isin(model.vertex_bone_indices.numpy(), ids)).sum(axis=1) >= 0.5
+    chosen = np.flatnonzero(on_bones[faces].all(axis=1))
+    # Faces sharing a vertex are connected.
+    n = len(on_bones)
+    corner = sp.csr_matrix(
+        (np.ones(3 * len(chosen)), (np.repeat(np.arange(len(chosen)), 3), faces[chosen].ravel())),
+        shape=(len(chosen), n),
+    )
+    _, piece = connected_components(corner @ corner.T, directed=False)
+    return chosen[piece == np.bincount(piece).argmax()]
+
+
 def build_topology(name: str) -> Topology:
-    """Decimate the rest body to exactly ``TOPOLOGIES[name]`` vertices and map each decimated
-    vertex to its closest point on the reference surface (triangle and barycentric weights).
-    Deterministic."""
+    """Decimate the rest body (or its region, see :class:`Region`) to exactly
+    ``TOPOLOGIES[name].vertices`` vertices and map each decimated vertex to its closest point
+    on the reference surface (triangle and barycentric weights). Deterministic."""
     import trimesh
 
-    rest, faces = rest_body(), reference_faces()
-    v, f = decimate(rest, faces, TOPOLOGIES[name])
+    region = TOPOLOGIES[name]
+    rest, kept = rest_body(), region_faces(region.bones)
+    faces = reference_faces()[kept]
+    used = np.unique(faces)
+    local = np.full(len(rest), -1)
+    local[used] = np.arange(len(used))
+    v, f = decimate(rest[used], local[faces], region.vertices)
     reference = trimesh.Trimesh(rest, faces, process=False)
     closest, _, triangles = trimesh.proximity.closest_point(reference, v)
     weights = trimesh.triangles.points_to_barycentric(rest[faces[triangles]], closest)
-    return Topology(name, f, triangles.astype(np.int64), weights)
+    return Topology(name, f, kept[triangles].astype(np.int64), weights)
 
 
 def save_topology(t: Topology) -> Path:

@@ -92,20 +92,47 @@ class _InMemory(MeshDataset):
 
 
 def _load_same_topology(paths: list[Path]) -> tuple[list[np.ndarray], np.ndarray]:
-    """Loads meshes that must share one topology; checks each."""
-    meshes, faces = [], None
+    """Loads meshes that must share one topology; checks each. Several topologies are refused
+    up front, each named with a file: training, the teacher and the metrics all need one set of
+    faces (give each topology its own folder)."""
+    meshes: list[np.ndarray] = []
+    groups: dict[tuple[int, bytes], tuple[np.ndarray, list[Path]]] = {}
     for path in paths:
         v, f = iep_geom.load_mesh(path)
-        if faces is None:
-            faces, first = f, path
+        key = (len(v), f.tobytes())
+        if key not in groups:
             check_mesh(v, f, str(path))
-        elif f.shape != faces.shape or not np.array_equal(f, faces):
-            raise ValueError(
-                f"{path}: mixed topologies: its faces differ from {first}'s "
-                f"({len(v)} vertices, {len(f)} faces)"
-            )
+            groups[key] = (f, [])
+        groups[key][1].append(path)
         meshes.append(v)
-    return meshes, faces
+    found = list(groups.values())
+    if len(found) > 1:
+        listed = "; ".join(
+            f"{n} vertices, {len(f)} faces: {len(members)} meshes (e.g. {members[0].name})"
+            for (n, _), (f, members) in groups.items()
+        )
+        raise ValueError(
+            f"{found[1][1][0]}: mixed topologies: its faces differ from {found[0][1][0]}'s; "
+            "one topology per folder is needed (the teacher, the losses and the metrics share "
+            f"faces); found {len(found)}: {listed}"
+        )
+    return meshes, found[0][0]
+
+
+class Selection(MeshDataset):
+    """The items ``indices`` of another dataset, with its labels only where ``labels``."""
+
+    def __init__(self, parent: MeshDataset, indices: list[int], labels: bool = False) -> None:
+        super().__init__(
+            parent.faces,
+            [parent.names[i] for i in indices],
+            [parent.subjects[i] if labels else -1 for i in indices],
+            [parent.poses[i] if labels else "" for i in indices],
+        )
+        self.parent, self.indices = parent, list(indices)
+
+    def vertices(self, index: int) -> np.ndarray:
+        return self.parent.vertices(self.indices[index])
 
 
 class SyntheticBodies(_InMemory):
@@ -179,17 +206,6 @@ class PackedMeshes(_InMemory):
         check_mesh(vertices[0], faces, f"{path}: {data['names'][0]}")
         names = [str(n) for n in data["names"]]
         super().__init__(list(vertices), faces, names, [-1] * len(names), [""] * len(names))
-
-
-def training_set(data: Path, labels: bool = False) -> MeshDataset:
-    """The training meshes of ``data``: a packed ``.npz`` or a synthetic set's ``train`` split
-    (``labels`` only from the latter)."""
-    data = Path(data)
-    if data.suffix == ".npz":
-        if labels:
-            raise ValueError(f"{data}: a packed set carries no labels; give the synthetic set")
-        return PackedMeshes(data)
-    return SyntheticBodies(data, "train", labels=labels)
 
 
 class Faust(_InMemory):

@@ -293,3 +293,47 @@ def random_pose(rng: np.random.Generator, name: str) -> Pose:
         else:
             angles[bone] = tuple(rng.uniform(low, high))
     return Pose(name, angles)
+
+
+def interpolate(a: Pose, b: Pose, t: float, name: str) -> Pose:
+    """The pose ``t`` of the way from ``a`` to ``b``: every bone's angles linearly (a bone one
+    pose leaves out is at rest there)."""
+    bones = sorted(set(a.angles) | set(b.angles))
+    rest = (0.0, 0.0, 0.0)
+    return Pose(
+        name,
+        {
+            bone: tuple(
+                (1 - t) * x + t * y
+                for x, y in zip(a.angles.get(bone, rest), b.angles.get(bone, rest), strict=True)
+            )
+            for bone in bones
+        },
+    )
+
+
+#: Motion sequences as key poses of the library, DFAUST-like: each is played from its first
+#: key pose through the others and back to the first.
+SEQUENCES: dict[str, tuple[str, ...]] = {
+    "running_on_spot": ("standing", "run_left", "standing", "run_right"),
+    "jumping_jacks": ("standing", "jumping_jack"),
+    "kicks": ("standing", "kick_front_left", "standing", "kick_side_right"),
+    "knees": ("standing", "squat", "crouch"),
+    "punching": ("boxing_guard", "reach_forward_left", "boxing_guard", "reach_forward_right"),
+}
+
+
+def sequence(name: str, frames: int) -> list[Pose]:
+    """``frames`` poses evenly spaced over the loop of :data:`SEQUENCES` ``[name]``'s key poses,
+    named ``{name}/{frame}``; frame 0 is the first key pose."""
+    if name not in SEQUENCES:
+        raise ValueError(f"no sequence {name!r} (sequences: {', '.join(SEQUENCES)})")
+    by_name = named_poses()
+    keys = [by_name[k] for k in SEQUENCES[name]]
+    out = []
+    for frame in range(frames):
+        position = frame * len(keys) / frames
+        k = int(position)
+        a, b = keys[k], keys[(k + 1) % len(keys)]
+        out.append(interpolate(a, b, position - k, f"{name}/{frame}"))
+    return out

@@ -1,4 +1,5 @@
-"""The synthetic body dataset: subjects × poses of anny bodies on a fixed topology.
+"""The synthetic datasets: subjects × poses of anny bodies (or of their left hands,
+:mod:`iep_train.data.hands`) on a fixed topology.
 
 Layout of a generated set::
 
@@ -17,6 +18,7 @@ and its mirror image go together), from the named library only: random poses alw
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -26,12 +28,15 @@ from tqdm import tqdm
 
 from iep_train.atomic import write_text
 from iep_train.data.bodies import (
+    TOPOLOGIES,
     Subject,
     SubjectRanges,
+    Topology,
     pose_bodies,
     sample_subjects,
     topology,
 )
+from iep_train.data.hands import named_hand_poses, place_hands, random_hand_pose
 from iep_train.data.loaders import check_mesh
 from iep_train.data.poses import POSES, Pose, random_pose
 from iep_train.data.preview import render_grid
@@ -40,9 +45,28 @@ FORMAT = 1
 
 
 @dataclass(frozen=True)
+class Kind:
+    """What a set is made of: its named poses, its random pose sampler, where each mesh is
+    placed once mapped onto the topology, and whether its meshes are closed surfaces."""
+
+    named: Callable[[], list[Pose]]
+    random: Callable[[np.random.Generator, str], Pose]
+    place: Callable[[np.ndarray, Topology], np.ndarray]
+    closed: bool
+
+
+KINDS = {
+    "body": Kind(lambda: list(POSES), random_pose, lambda v, _: v, closed=True),
+    "hand": Kind(named_hand_poses, random_hand_pose, place_hands, closed=False),
+}
+
+
+@dataclass(frozen=True)
 class SynthConfig:
     """What :func:`generate` makes. The defaults are the default training set."""
 
+    #: ``body`` or ``hand`` (:data:`KINDS`); a hand set needs the ``hand`` topology.
+    kind: str = "body"
     subjects: int = 20
     subject_ranges: SubjectRanges = field(default_factory=SubjectRanges)
     #: Random poses within joint limits beside the named library; always training poses (the
@@ -72,15 +96,19 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
     """Generates the set into ``root`` (deterministic from ``config.seed``); returns the
     contents of ``dataset.json``."""
     root = Path(root)
+    kind = KINDS[config.kind]
+    if (TOPOLOGIES[config.topology].bones is None) != (config.kind == "body"):
+        raise ValueError(f"a {config.kind} set cannot use the {config.topology!r} topology")
     (root / "meshes").mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(config.seed)
     subjects = sample_subjects(config.subjects, config.seed, config.subject_ranges)
-    poses: list[Pose] = list(POSES) + [
-        random_pose(rng, f"random_{i:04d}") for i in range(config.random_poses)
+    named = kind.named()
+    poses: list[Pose] = named + [
+        kind.random(rng, f"random_{i:04d}") for i in range(config.random_poses)
     ]
     topo = topology(config.topology)
 
-    families = sorted({pose_family(p.name) for p in POSES})
+    families = sorted({pose_family(p.name) for p in named})
     unseen_families = _held_out(families, config.test_pose_fraction, rng)
     unseen_subjects = {
         int(i)
@@ -91,11 +119,11 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
 
     meshes, splits = [], {"train": [], "unseen_subjects": [], "unseen_poses": [], "unseen_both": []}
     for s, subject in enumerate(tqdm(subjects, desc="subjects", unit="subject")):
-        vertices = topo.map(pose_bodies(subject, poses)).astype(np.float32)
+        vertices = kind.place(topo.map(pose_bodies(subject, poses)), topo).astype(np.float32)
         for pose, v in zip(poses, vertices, strict=True):
             file = f"meshes/s{s:03d}_{pose.name}.obj"
-            if not iep_geom.validate(v, topo.faces)["closed_manifold"]:
-                check_mesh(v, topo.faces, file)  # names the problem where it can
+            check_mesh(v, topo.faces, file)
+            if kind.closed and not iep_geom.validate(v, topo.faces)["closed_manifold"]:
                 raise ValueError(f"{file}: not a closed, connected manifold")
             iep_geom.save_mesh(root / file, v, topo.faces)
             meshes.append({"file": file, "subject": s, "pose": pose.name})
@@ -111,6 +139,7 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
 
     dataset = {
         "format": FORMAT,
+        "kind": config.kind,
         "topology": config.topology,
         "subject_ranges": asdict(config.subject_ranges),
         "vertices": int(topo.weights.shape[0]),
