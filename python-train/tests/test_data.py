@@ -11,6 +11,7 @@ import pytest
 from conftest import SMALL
 
 from iep_train.data.bodies import (
+    TOPOLOGIES,
     Subject,
     SubjectRanges,
     build_topology,
@@ -79,18 +80,24 @@ def test_subjects_are_seeded_and_within_ranges() -> None:
 # --- topologies -----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["6890", "2500"])
+@pytest.mark.parametrize("name", ["6890", "2500", "hand"])
 def test_fixed_topologies_are_clean_and_weights_barycentric(name: str) -> None:
     t = topology(name)
-    assert len(t.weights) == int(name)
+    assert len(t.weights) == TOPOLOGIES[name].vertices
     np.testing.assert_allclose(t.weights.sum(axis=1), 1.0, atol=1e-5)
     assert t.weights.min() > -1e-4
     rest = t.map(pose_bodies(Subject(0.2, 0.7, 0.6, 0.3, 0.5, 0.5), [POSES[3]]))[0]
-    assert iep_geom.validate(rest.astype(np.float32), t.faces)["closed_manifold"]
+    report = iep_geom.validate(rest.astype(np.float32), t.faces)
+    if name == "hand":  # open at the wrist, like MANO's: one piece, manifold, clean
+        assert report["components"] == 1 and 0 < len(report["boundary_edges"]) < 40
+        assert not len(report["non_manifold_edges"]) and not len(report["degenerate_faces"])
+    else:
+        assert report["closed_manifold"]
 
 
-def test_the_committed_topology_is_what_the_decimator_makes() -> None:
-    built, committed = build_topology("2500"), topology("2500")
+@pytest.mark.parametrize("name", ["2500", "hand"])
+def test_the_committed_topology_is_what_the_decimator_makes(name: str) -> None:
+    built, committed = build_topology(name), topology(name)
     np.testing.assert_array_equal(built.faces, committed.faces)
     np.testing.assert_array_equal(built.triangles, committed.triangles)
     np.testing.assert_allclose(built.weights, committed.weights, atol=1e-6)

@@ -118,7 +118,7 @@ def _closed_but(name: str, given: dict[int, Curls]) -> HandPose:
 HAND_POSES: list[HandPose] = [
     HandPose("flat"),
     HandPose("fist", dict(FIST)),
-    HandPose("spread", spreads={1: 15.0, 2: 12.0, 3: 0.0, 4: 12.0, 5: 15.0}),
+    HandPose("spread", spreads={1: 15.0, 2: 15.0, 4: 15.0, 5: 20.0}),
     HandPose("relaxed", {1: (10.0, 10.0, 15.0), **{i: (20.0, 30.0, 20.0) for i in (2, 3, 4, 5)}}),
     HandPose("claw", {1: (10.0, 30.0, 40.0), **{i: (0.0, 80.0, 60.0) for i in (2, 3, 4, 5)}}),
     _closed_but("point", {2: STRAIGHT}),
@@ -128,7 +128,7 @@ HAND_POSES: list[HandPose] = [
     _closed_but("count_2", {1: STRAIGHT, 2: STRAIGHT}),
     _closed_but("count_3", {1: STRAIGHT, 2: STRAIGHT, 3: STRAIGHT}),
     _closed_but("count_4", {2: STRAIGHT, 3: STRAIGHT, 4: STRAIGHT, 5: STRAIGHT}),
-    HandPose("count_5", spreads={1: 15.0, 2: 8.0, 4: 8.0, 5: 12.0}),
+    HandPose("count_5", {1: (-10.0, 0.0, 0.0)}, {1: 20.0}),
     _closed_but("horns", {2: STRAIGHT, 5: STRAIGHT}),
     HandPose("ok", {1: (35.0, 25.0, 25.0), 2: (50.0, 60.0, 40.0)}, {4: 8.0, 5: 12.0}),
     HandPose("grip", {1: (20.0, 20.0, 20.0), **{i: (50.0, 60.0, 40.0) for i in (2, 3, 4, 5)}}),
