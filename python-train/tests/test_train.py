@@ -153,13 +153,17 @@ def test_resume_continues_exactly(synth_set: Path, tmp_path: Path) -> None:
         main(["--config", config, "--data", str(synth_set), "--out", str(split)])
 
 
-def test_ctrl_c_writes_a_checkpoint(synth_set: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("inherited", [signal.SIG_DFL, signal.SIG_IGN], ids=["default", "ignored"])
+def test_ctrl_c_writes_a_checkpoint(synth_set: Path, tmp_path: Path, inherited) -> None:
+    """Ctrl-C stops training with a checkpoint whatever SIGINT disposition the trainer
+    inherits: ignored is what `cmd &` in a script and nohup give it."""
     run = tmp_path / "run"
     config = config_file(tmp_path, replace(TINY, stages=(100_000, 0, 0)))
     process = subprocess.Popen(
         [sys.executable, "-m", "iep_train.train", "--config", config, *data_out(synth_set, run)],
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, inherited),
     )
     # Read the progress bar as it comes, and interrupt once an iteration is done (however
     # long the machine takes to get there).

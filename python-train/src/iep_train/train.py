@@ -319,7 +319,9 @@ class Trainer:
             disable=not self.group.main,
             dynamic_ncols=True,
         )
-        previous = signal.signal(signal.SIGTERM, _interrupt)
+        # Both installed here, not inherited: a process started with `&` or under nohup has
+        # SIGINT ignored and would never see Ctrl-C otherwise.
+        previous = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
         start = time.monotonic()
         try:
             while self.iteration < end:
@@ -347,7 +349,8 @@ class Trainer:
             )
             raise
         finally:
-            signal.signal(signal.SIGTERM, previous)
+            for number, handler in previous.items():
+                signal.signal(number, handler)
             if writer is not None:
                 writer.close()
         bar.close()

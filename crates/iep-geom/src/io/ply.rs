@@ -69,7 +69,12 @@ pub fn read_ply(path: &Path) -> Result<Mesh> {
         positions.push(Vec3::from_array(xyz));
     }
 
-    let faces_in = ply.payload.get("face").map(Vec::as_slice).unwrap_or(&[]);
+    let faces_in = ply.payload.get("face").ok_or_else(|| {
+        format_error(format!(
+            "a point set ({} vertices, no `face` element), where a mesh is needed",
+            positions.len()
+        ))
+    })?;
     let mut faces = Vec::with_capacity(faces_in.len());
     for (f, element) in faces_in.iter().enumerate() {
         let corners = element
@@ -308,6 +313,55 @@ mod tests {
             property list uchar int vertex_indices\nend_header\n";
         let err = read_bytes(text.as_bytes()).unwrap_err();
         assert!(err.to_string().contains("no `vertex` element"), "{err}");
+    }
+
+    /// Big-endian, `uint8 int32` and `ushort uint` index lists, `double` coordinates with
+    /// normals and colours beside them, and `vertex_index` for the list's name.
+    #[test]
+    fn big_endian_other_list_types_and_extra_properties() {
+        for (count, index, width) in [
+            ("uint8", "int32", 4),
+            ("ushort", "uint", 4),
+            ("uchar", "short", 2),
+        ] {
+            let header = format!(
+                "ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty double x\n\
+                 property double y\nproperty double z\nproperty float nx\nproperty uchar red\n\
+                 element face 1\nproperty list {count} {index} vertex_index\nend_header\n"
+            );
+            let mut bytes = header.into_bytes();
+            for p in [[0.0f64, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0]] {
+                p.iter()
+                    .for_each(|c| bytes.extend_from_slice(&c.to_be_bytes()));
+                bytes.extend_from_slice(&0.5f32.to_be_bytes());
+                bytes.push(200);
+            }
+            match count {
+                "ushort" => bytes.extend_from_slice(&3u16.to_be_bytes()),
+                _ => bytes.push(3),
+            }
+            for i in [2u32, 1, 0] {
+                bytes.extend_from_slice(&i.to_be_bytes()[4 - width..]);
+            }
+            let mesh = read_bytes(&bytes).unwrap_or_else(|e| panic!("{count} {index}: {e}"));
+            assert_eq!(mesh.positions()[2], Vec3::new(0.0, 2.0, 0.0));
+            assert_eq!(mesh.faces(), &[[2, 1, 0]]);
+        }
+        let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+            property float z\nproperty uchar red\nproperty uchar green\nelement face 1\n\
+            property list int int vertex_indices\nend_header\n0 0 0 1 2\n1 0 0 3 4\n0 1 0 5 6\n3 0 1 2\n";
+        assert_eq!(read_bytes(text.as_bytes()).unwrap().faces(), &[[0, 1, 2]]);
+    }
+
+    #[test]
+    fn a_point_set_is_refused_where_a_mesh_is_needed() {
+        let text = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n\
+            property float z\nend_header\n0 0 0\n1 0 0\n";
+        let err = read_bytes(text.as_bytes()).unwrap_err().to_string();
+        assert!(
+            err.contains("a point set (2 vertices, no `face` element)") && err.contains("m.ply"),
+            "{err}"
+        );
     }
 
     #[test]

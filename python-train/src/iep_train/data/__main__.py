@@ -63,6 +63,7 @@ def main(argv: list[str] | None = None) -> None:
     topo.add_argument("name", choices=sorted(TOPOLOGIES))
     samples = commands.add_parser("samples", help="write the viewer's a.obj and b.obj")
     samples.add_argument("--out", type=Path, default=Path("assets"))
+    samples.add_argument("--kind", choices=sorted(KINDS), default="body")
     args = parser.parse_args(argv)
 
     start = time.perf_counter()
@@ -106,7 +107,7 @@ def main(argv: list[str] | None = None) -> None:
         path = save_topology(build_topology(args.name))
         print(f"{path} ({time.perf_counter() - start:.1f} s)")
     else:
-        for path in write_samples(args.out):
+        for path in write_samples(args.out, args.kind):
             print(path)
 
 

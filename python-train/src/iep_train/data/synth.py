@@ -171,20 +171,30 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
     return dataset
 
 
-def write_samples(out: Path) -> list[Path]:
-    """The viewer's default meshes on the 6,890 topology: ``a.obj``, a slim subject (anny
-    gender 0.9, female) kicking sideways, the pose source; and ``b.obj``, a heavier subject
-    (gender 0.1, male) standing, the shape source."""
-    topo = topology("6890")
-    samples = [
+#: The viewer's sample pairs per kind: (file, subject, pose).
+SAMPLES = {
+    "body": (
         ("a.obj", Subject(0.9, 0.65, 0.7, 0.4, 0.6, 0.5), "kick_side_left"),
         ("b.obj", Subject(0.1, 0.75, 0.3, 0.7, 0.4, 0.5), "standing"),
-    ]
-    by_name = {p.name: p for p in POSES}
+    ),
+    "hand": (
+        ("a.obj", Subject(0.9, 0.65, 0.7, 0.4, 0.6, 0.5), "count_3"),
+        ("b.obj", Subject(0.1, 0.75, 0.3, 0.7, 0.4, 0.5), "flat"),
+    ),
+}
+
+
+def write_samples(out: Path, kind: str = "body") -> list[Path]:
+    """The viewer's meshes: ``a.obj``, a slim subject (anny gender 0.9, female), the pose
+    source, and ``b.obj``, a heavier subject (gender 0.1, male), the shape source. Bodies (on
+    the 6,890 topology): a kicking sideways, b standing; hands: a counting three, b flat."""
+    topo = topology("6890" if kind == "body" else "hand")
+    by_name = {p.name: p for p in KINDS[kind].named()}
     Path(out).mkdir(parents=True, exist_ok=True)
     paths = []
-    for file, subject, pose in samples:
-        v = topo.map(pose_bodies(subject, [by_name[pose]]))[0].astype(np.float32)
+    for file, subject, pose in SAMPLES[kind]:
+        mapped = topo.map(pose_bodies(subject, [by_name[pose]]))
+        v = KINDS[kind].place(mapped, topo)[0].astype(np.float32)
         iep_geom.save_mesh(Path(out) / file, v, topo.faces)
         paths.append(Path(out) / file)
     return paths
