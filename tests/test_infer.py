@@ -272,3 +272,58 @@ def test_iep_explains_bad_meshes_and_outputs(fixtures: Path, tmp_path: Path) -> 
         str(blocked / "c.obj"),
     )
     assert run.returncode != 0 and str(blocked) in run.stderr
+
+
+def test_a_folder_transfer_killed_at_random_moments_resumes_with_skip_existing(
+    tmp_path: Path,
+) -> None:
+    """SIGKILL at random moments: every result present is whole, a rerun with --skip-existing
+    finishes the rest (and clears what the killed writer left), and the end is what one
+    uninterrupted run writes."""
+    import os
+    import random
+    import signal
+    import time
+
+    built = subprocess.run(
+        ["cargo", "build", "-q", "-p", "iep-infer", "--bin", "iep", "--message-format=json"],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    binary = next(
+        json.loads(line)["executable"]
+        for line in built.stdout.splitlines()
+        if '"executable":"' in line and json.loads(line).get("target", {}).get("name") == "iep"
+    )
+    poses = tmp_path / "poses"
+    poses.mkdir()
+    for i in range(40):
+        name = "a" if i % 2 == 0 else "b"
+        (poses / f"p{i:03d}.obj").write_bytes((REPO / "assets" / f"{name}.obj").read_bytes())
+
+    def command(out: Path, *extra: str) -> list[str]:
+        shape = str(REPO / "assets" / "b.obj")
+        where = ("--pose", str(poses), "--shape", shape, "--out", str(out))
+        return [binary, "transfer", "--method", "geometric", *where, *extra]
+
+    reference = tmp_path / "reference"
+    start = time.monotonic()
+    subprocess.run(command(reference), check=True, capture_output=True)
+    whole = time.monotonic() - start
+    out, rng, counts = tmp_path / "out", random.Random(7), []
+    for _ in range(4):
+        process = subprocess.Popen(command(out, "--skip-existing"), stderr=subprocess.DEVNULL)
+        time.sleep(rng.uniform(0.3, 0.9) * whole)
+        os.kill(process.pid, signal.SIGKILL)
+        process.wait()
+        for result in out.glob("*.obj"):  # whatever is there is whole
+            assert result.read_bytes() == (reference / result.name).read_bytes(), result.name
+        counts.append(len(list(out.glob("*.obj"))))
+    assert any(0 < c < 40 for c in counts), counts  # some kill did land mid-run
+    run = subprocess.run(command(out, "--skip-existing"), capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in reference.iterdir())
+    for result in reference.iterdir():
+        assert (out / result.name).read_bytes() == result.read_bytes()

@@ -8,10 +8,15 @@ use std::path::{Path, PathBuf};
 use crate::error::Result;
 use crate::io::io_error;
 
-/// Writes through `body` into a temporary file beside `path`, then renames it over `path`, so
-/// that an existing file is never left half-written: a failed write keeps it as it was. The
-/// result gets the permissions of the file it replaces, or 0644 for a new one. Errors name
-/// `path`.
+/// The name prefix of [`write_atomically`]'s temporary files: one that remains was left by a
+/// writer killed mid-write (SIGKILL, power loss) and holds nothing anyone needs
+/// ([`remove_partial_files`]).
+pub const PARTIAL_PREFIX: &str = ".iep-partial-";
+
+/// Writes through `body` into a temporary file beside `path` (named [`PARTIAL_PREFIX`]…),
+/// then renames it over `path`, so that an existing file is never left half-written: a failed
+/// write keeps it as it was. The result gets the permissions of the file it replaces, or 0644
+/// for a new one. Errors name `path`.
 ///
 /// ```
 /// use std::io::Write;
@@ -28,7 +33,10 @@ pub fn write_atomically(
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let mut temp = tempfile::NamedTempFile::new_in(&dir).map_err(io_error(path))?;
+    let mut temp = tempfile::Builder::new()
+        .prefix(PARTIAL_PREFIX)
+        .tempfile_in(&dir)
+        .map_err(io_error(path))?;
     {
         let mut out = BufWriter::new(temp.as_file_mut());
         body(&mut out).map_err(io_error(path))?;
@@ -38,6 +46,37 @@ pub fn write_atomically(
     temp.as_file().sync_all().map_err(io_error(path))?;
     temp.persist(path).map_err(|e| io_error(path)(e.error))?;
     Ok(())
+}
+
+/// Removes the temporary files a killed [`write_atomically`] left in `dir` (its own files
+/// only, by [`PARTIAL_PREFIX`]); returns how many. A missing folder has none.
+///
+/// ```
+/// let dir = tempfile::tempdir().unwrap();
+/// std::fs::write(dir.path().join(".iep-partial-x1"), b"half").unwrap();
+/// std::fs::write(dir.path().join("kept.obj"), b"whole").unwrap();
+/// assert_eq!(iep_geom::fs::remove_partial_files(dir.path()).unwrap(), 1);
+/// assert!(dir.path().join("kept.obj").exists());
+/// ```
+pub fn remove_partial_files(dir: &Path) -> Result<usize> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+        Err(e) => return Err(io_error(dir)(e)),
+    };
+    let mut removed = 0;
+    for entry in entries {
+        let path = entry.map_err(io_error(dir))?.path();
+        let partial = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(|n| n.starts_with(PARTIAL_PREFIX));
+        if partial && path.is_file() {
+            std::fs::remove_file(&path).map_err(io_error(&path))?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
 }
 
 /// A temporary file is private (0600 on Unix); the result gets the permissions of the file it

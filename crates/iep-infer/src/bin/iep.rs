@@ -87,6 +87,10 @@ enum Command {
         /// The result (a folder when --pose is one).
         #[arg(long)]
         out: PathBuf,
+        /// With a folder of pose sources: leave results that already exist as they are (each
+        /// was written whole, atomically), so that an interrupted run finishes the rest.
+        #[arg(long)]
+        skip_existing: bool,
     },
     /// Walk the pose code from --from's to --to's on the body of --shape.
     Interpolate {
@@ -131,7 +135,16 @@ fn main() -> Result<()> {
             pose,
             shape,
             out,
-        } => transfer(&model, method, !no_refine, &pose, &shape, &out),
+            skip_existing,
+        } => transfer(
+            &model,
+            method,
+            !no_refine,
+            &pose,
+            &shape,
+            &out,
+            skip_existing,
+        ),
         Command::Interpolate {
             model,
             from,
@@ -272,6 +285,7 @@ fn transfer(
     pose: &Path,
     shape_path: &Path,
     out: &Path,
+    skip_existing: bool,
 ) -> Result<()> {
     let shape = read(shape_path, "shape source")?;
     let mut transferer = Transferer::new(method, refine, shape, model_args);
@@ -294,6 +308,28 @@ fn transfer(
     if poses.is_empty() {
         bail!("{}: no OBJ or PLY pose sources", pose.display());
     }
+    let removed = iep_geom::fs::remove_partial_files(out)?;
+    if removed > 0 {
+        eprintln!(
+            "{}: removed {removed} partial files a killed run left",
+            out.display()
+        );
+    }
+    let result_path = |path: &Path| {
+        let name = path.file_stem().unwrap_or_default().to_string_lossy();
+        out.join(format!("{name}.obj"))
+    };
+    if skip_existing {
+        let before = poses.len();
+        poses.retain(|p| !result_path(p).exists());
+        if poses.len() < before {
+            eprintln!(
+                "{} results exist already, {} to go",
+                before - poses.len(),
+                poses.len()
+            );
+        }
+    }
     let bar = progress(poses.len());
     for path in &poses {
         bar.set_message(
@@ -303,8 +339,7 @@ fn transfer(
                 .into_owned(),
         );
         let result = transferer.transfer(&read(path, "pose source")?, path)?;
-        let name = path.file_stem().unwrap_or_default().to_string_lossy();
-        write(&out.join(format!("{name}.obj")), &result)?;
+        write(&result_path(path), &result)?;
         bar.inc(1);
     }
     bar.finish_with_message(format!("{} meshes in {}", poses.len(), out.display()));
