@@ -153,26 +153,39 @@ def test_resume_continues_exactly(synth_set: Path, tmp_path: Path) -> None:
         main(["--config", config, "--data", str(synth_set), "--out", str(split)])
 
 
+def train_until(
+    args: list[str], iteration: int, sigint=signal.SIG_DFL
+) -> tuple[subprocess.Popen, list[str], threading.Thread]:
+    """Starts ``python -m iep_train.train ARGS`` (SIGINT set to ``sigint`` in the child) and
+    returns once its progress bar shows ``iteration`` done (however long the machine takes),
+    with the stderr read so far and the thread still reading it."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "iep_train.train", *args],
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, sigint),
+    )
+    err: list[str] = []
+    reader = threading.Thread(target=lambda: err.extend(iter(lambda: process.stderr.read(1), "")))
+    reader.start()
+    deadline = time.monotonic() + 300
+    done = re.compile(r"\| (\d+)/\d+")
+    while time.monotonic() < deadline and process.poll() is None:
+        counts = [int(m) for m in done.findall("".join(err))]
+        if counts and max(counts) >= iteration:
+            break
+        time.sleep(0.05)
+    return process, err, reader
+
+
 @pytest.mark.parametrize("inherited", [signal.SIG_DFL, signal.SIG_IGN], ids=["default", "ignored"])
 def test_ctrl_c_writes_a_checkpoint(synth_set: Path, tmp_path: Path, inherited) -> None:
     """Ctrl-C stops training with a checkpoint whatever SIGINT disposition the trainer
     inherits: ignored is what `cmd &` in a script and nohup give it."""
     run = tmp_path / "run"
     config = config_file(tmp_path, replace(TINY, stages=(100_000, 0, 0)))
-    process = subprocess.Popen(
-        [sys.executable, "-m", "iep_train.train", "--config", config, *data_out(synth_set, run)],
-        stderr=subprocess.PIPE,
-        text=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, inherited),
-    )
-    # Read the progress bar as it comes, and interrupt once an iteration is done (however
-    # long the machine takes to get there).
-    err: list[str] = []
-    reader = threading.Thread(target=lambda: err.extend(iter(lambda: process.stderr.read(1), "")))
-    reader.start()
-    deadline = time.monotonic() + 300
-    while not re.search(r"\| [1-9]\d*/100000", "".join(err)) and time.monotonic() < deadline:
-        time.sleep(0.1)
+    args = ["--config", config, *data_out(synth_set, run)]
+    process, err, reader = train_until(args, 1, inherited)
     process.send_signal(signal.SIGINT)
     process.wait(timeout=120)
     reader.join(timeout=10)
@@ -181,6 +194,26 @@ def test_ctrl_c_writes_a_checkpoint(synth_set: Path, tmp_path: Path, inherited) 
     assert "interrupted" in text
     state = checkpoint(run)
     assert 0 < state["iteration"] < 100_000
+
+
+@pytest.mark.parametrize("at", [8])
+def test_training_killed_outright_resumes_to_the_same_weights(
+    synth_set: Path, tmp_path: Path, at: int
+) -> None:
+    """SIGKILL (no handler runs) at iteration ``at`` or a little after: the last checkpoint
+    loads, and resuming reaches the weights of an uninterrupted run of the same length."""
+    config = config_file(tmp_path, replace(TINY, stages=(10, 10, 10), checkpoint_every=3))
+    straight, killed = tmp_path / "straight", tmp_path / "killed"
+    main(["--config", config, *data_out(synth_set, straight)])
+    process, _, reader = train_until(["--config", config, *data_out(synth_set, killed)], at)
+    process.kill()
+    process.wait(timeout=60)
+    reader.join(timeout=10)
+    assert process.returncode == -signal.SIGKILL  # killed before it finished
+    left = checkpoint(killed)["iteration"]
+    assert 0 < left < 30 and left % 3 == 0
+    main(["--resume", str(killed)])
+    assert_states_equal(checkpoint(straight), checkpoint(killed))
 
 
 def test_unsupervised_training_never_reads_ground_truth(synth_set: Path, tmp_path: Path) -> None:
