@@ -7,7 +7,7 @@ import iep_geom
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from conftest import edge_graph, grid
+from conftest import REPO, edge_graph, grid
 from scipy.sparse.csgraph import dijkstra as scipy_dijkstra
 
 
@@ -422,3 +422,37 @@ def test_edge_length_error_closed_form() -> None:
     v, f = right_triangle()
     assert iep_geom.edge_length_error(v * 3, v, f) == pytest.approx(2.0)
     assert iep_geom.edge_length_error(v + 5, v, f) == 0.0
+
+
+def test_a_write_that_runs_out_of_room_says_so_and_keeps_the_previous_file(tmp_path) -> None:
+    """Under a file-size limit (``ulimit -f``; a full disk fails the same way) saving a mesh
+    fails with "no space", the file written before is intact and no partial file remains."""
+    import resource
+    import signal
+    import subprocess
+    import sys
+
+    v, _ = iep_geom.load_mesh(REPO / "assets" / "a.obj")
+    path = tmp_path / "body.obj"
+    small = v[:3], np.array([[0, 1, 2]])
+    iep_geom.save_mesh(path, *small)
+    before = path.read_bytes()
+
+    def limit() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # EFBIG instead of a killed process
+        resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))
+
+    code = (
+        "import sys, iep_geom; v, f = iep_geom.load_mesh(sys.argv[1]); "
+        "iep_geom.save_mesh(sys.argv[2], v, f)"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code, str(REPO / "assets" / "a.obj"), str(path)],
+        capture_output=True,
+        text=True,
+        preexec_fn=limit,
+    )
+    assert run.returncode != 0
+    assert "body.obj: no space to write it" in run.stderr, run.stderr[-1000:]
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["body.obj"]

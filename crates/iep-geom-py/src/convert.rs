@@ -21,7 +21,7 @@ pub(crate) type GroupArrays<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArra
 
 pub(crate) fn to_py_err(err: GeomError) -> PyErr {
     match err {
-        GeomError::Io { .. } => PyOSError::new_err(err.to_string()),
+        GeomError::Io { .. } | GeomError::NoSpace { .. } => PyOSError::new_err(err.to_string()),
         other => PyValueError::new_err(other.to_string()),
     }
 }

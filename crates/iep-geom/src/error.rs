@@ -16,6 +16,15 @@ pub enum GeomError {
         /// What the operating system said (part of the message, so not also a `source`).
         error: std::io::Error,
     },
+    /// A write ran out of room: the disk is full or a file-size limit (`ulimit -f`) was
+    /// reached. The file written to is as it was before the write.
+    #[error("{}: no space to write it ({error}); the previous file, if any, is unchanged", path.display())]
+    NoSpace {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        error: std::io::Error,
+    },
     /// A line of a text file (OBJ, ASCII PLY) or a PLY header could not be parsed.
     #[error("{}, line {line}: {message}", path.display())]
     Parse {

@@ -74,9 +74,16 @@ impl MeshFormat {
 }
 
 pub(crate) fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> GeomError + '_ {
-    move |error| GeomError::Io {
-        path: path.to_path_buf(),
-        error,
+    use std::io::ErrorKind::{FileTooLarge, StorageFull};
+    move |error| match error.kind() {
+        StorageFull | FileTooLarge => GeomError::NoSpace {
+            path: path.to_path_buf(),
+            error,
+        },
+        _ => GeomError::Io {
+            path: path.to_path_buf(),
+            error,
+        },
     }
 }
 
