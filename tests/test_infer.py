@@ -285,18 +285,7 @@ def test_a_folder_transfer_killed_at_random_moments_resumes_with_skip_existing(
     import signal
     import time
 
-    built = subprocess.run(
-        ["cargo", "build", "-q", "-p", "iep-infer", "--bin", "iep", "--message-format=json"],
-        cwd=REPO,
-        check=True,
-        capture_output=True,
-        text=True,
-    )
-    binary = next(
-        json.loads(line)["executable"]
-        for line in built.stdout.splitlines()
-        if '"executable":"' in line and json.loads(line).get("target", {}).get("name") == "iep"
-    )
+    binary = iep_binary()
     poses = tmp_path / "poses"
     poses.mkdir()
     for i in range(40):
@@ -327,3 +316,59 @@ def test_a_folder_transfer_killed_at_random_moments_resumes_with_skip_existing(
     assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in reference.iterdir())
     for result in reference.iterdir():
         assert (out / result.name).read_bytes() == result.read_bytes()
+
+
+def iep_binary() -> str:
+    """The path of the `iep` binary `cargo run` uses (built if it is not)."""
+    built = subprocess.run(
+        ["cargo", "build", "-q", "-p", "iep-infer", "--bin", "iep", "--message-format=json"],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    for line in built.stdout.splitlines():
+        message = json.loads(line)
+        if message.get("target", {}).get("name") == "iep" and message.get("executable"):
+            return message["executable"]
+    raise AssertionError("cargo built no iep binary")
+
+
+def test_broken_model_files_are_typed_errors_never_crashes(fixtures: Path, tmp_path: Path) -> None:
+    """`iep info` (Model::load) on the model truncated at every 64th of its length, with bytes
+    flipped, on a TorchScript module without the contract, a state dict, an empty file and a
+    folder: each exits 1 with the file named; none dies of a signal (an abort or a segfault
+    of libtorch would)."""
+    import random
+
+    model = (fixtures / "model.pt").read_bytes()
+    cases: dict[str, Path] = {}
+    for k in range(64):
+        cases[f"truncated {k}/64"] = tmp_path / f"truncated_{k}.pt"
+        cases[f"truncated {k}/64"].write_bytes(model[: len(model) * k // 64])
+    rng = random.Random(0)
+    for k in range(16):
+        flipped = bytearray(model)
+        for _ in range(1 + k * 8):
+            flipped[rng.randrange(len(flipped))] ^= 0xFF
+        cases[f"flipped {k}"] = tmp_path / f"flipped_{k}.pt"
+        cases[f"flipped {k}"].write_bytes(bytes(flipped))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        cases["another module"] = tmp_path / "other.pt"
+        torch.jit.save(torch.jit.script(torch.nn.Linear(3, 3)), str(cases["another module"]))
+    cases["state dict"] = tmp_path / "state.pt"
+    torch.save(torch.nn.Linear(3, 3).state_dict(), cases["state dict"])
+    cases["empty"] = tmp_path / "empty.pt"
+    cases["empty"].write_bytes(b"")
+    cases["folder"] = tmp_path / "folder.pt"
+    cases["folder"].mkdir()
+    binary, loaded = iep_binary(), []
+    for what, path in cases.items():
+        run = subprocess.run([binary, "info", str(path)], capture_output=True, text=True)
+        assert run.returncode in (0, 1), f"{what}: exit {run.returncode}\n{run.stderr[-2000:]}"
+        if run.returncode == 0:  # a flip that landed where nothing is read
+            loaded.append(what)
+            continue
+        assert str(path) in run.stderr and "panicked" not in run.stderr, (what, run.stderr[-2000:])
+    assert len(loaded) <= 8, loaded  # almost every corruption is noticed

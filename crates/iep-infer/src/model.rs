@@ -55,6 +55,12 @@ impl Model {
             path: path.clone(),
             error,
         })?;
+        if path.is_dir() {
+            return Err(InferError::NotTorchScript {
+                path,
+                message: "it is a folder".into(),
+            });
+        }
         let mut module = CModule::load_on_device(&path, device.to_tch()).map_err(|e| {
             InferError::NotTorchScript {
                 path: path.clone(),
