@@ -5,6 +5,8 @@
 //! the same folder, then a rename: [`crate::fs::write_atomically`]), so an interrupted write
 //! never leaves half a mesh.
 
+#[cfg(test)]
+mod mutation_tests;
 mod obj;
 mod ply;
 
