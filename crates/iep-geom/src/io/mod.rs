@@ -6,6 +6,8 @@
 //! never leaves half a mesh.
 
 #[cfg(test)]
+mod corpus_tests;
+#[cfg(test)]
 mod mutation_tests;
 mod obj;
 mod ply;

@@ -1,0 +1,7 @@
+#![no_main]
+//! The OBJ reader on arbitrary bytes.
+
+#[path = "reader.rs"]
+mod reader;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| reader::read(data, "obj"));
