@@ -88,3 +88,23 @@ def test_a_hand_set_has_the_bodies_metadata_and_splits(tmp_path: Path) -> None:
     assert report["components"] == 1 and not len(report["non_manifold_edges"])
     with pytest.raises(ValueError, match="a hand set cannot use the '2500' topology"):
         generate(tmp_path / "bad", SynthConfig(kind="hand", topology="2500", subjects=1))
+
+
+def test_a_mirrored_set_holds_right_hands_facing_out(tmp_path: Path) -> None:
+    config = SynthConfig(kind="hand", topology="hand", subjects=1, random_poses=0, seed=5)
+    left = generate(tmp_path / "left", config)
+    right = generate(tmp_path / "right", SynthConfig(**{**config.__dict__, "mirror": True}))
+    assert right["mirrored"] and not left["mirrored"] and right["splits"] == left["splits"]
+    file = left["splits"]["train"][0]
+    (lv, lf), (rv, rf) = (iep_geom.load_mesh(tmp_path / s / file) for s in ("left", "right"))
+    np.testing.assert_allclose(rv, lv * np.float32([-1, 1, 1]))
+    np.testing.assert_array_equal(rf, lf[:, ::-1])
+
+    # Re-wound, the normals still point the same way relative to the surface: the mean of
+    # (vertex − centre) · normal keeps its sign.
+    def outwardness(v: np.ndarray, f: np.ndarray) -> float:
+        t = v[f]
+        normals = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+        return float(np.einsum("ij,ij->", t.mean(axis=1) - v.mean(axis=0), normals))
+
+    assert np.sign(outwardness(rv, rf)) == np.sign(outwardness(lv, lf)) != 0

@@ -35,6 +35,11 @@ def main(argv: list[str] | None = None) -> None:
         help="bodies, or left hands cut from them (on the 778-vertex hand topology)",
     )
     synth.add_argument(
+        "--mirror",
+        action="store_true",
+        help="reflect every mesh (x → −x): right hands, as MANO ships them",
+    )
+    synth.add_argument(
         "--topology",
         choices=sorted(TOPOLOGIES),
         help=f"default: {defaults.topology} for bodies, hand for hands",
@@ -70,6 +75,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.command == "synth":
         config = SynthConfig(
             kind=args.kind,
+            mirror=args.mirror,
             subjects=args.subjects,
             random_poses=args.random_poses,
             topology=args.topology or ("hand" if args.kind == "hand" else defaults.topology),

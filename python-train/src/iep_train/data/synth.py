@@ -74,6 +74,9 @@ class SynthConfig:
     random_poses: int = 100
     topology: str = "6890"
     seed: int = 0
+    #: Reflect every mesh (x → −x, faces re-wound so that normals still point outwards): right
+    #: hands, as MANO ships them, from anny's left.
+    mirror: bool = False
     test_subject_fraction: float = 0.2
     test_pose_fraction: float = 0.2
     preview_count: int = 12
@@ -107,6 +110,8 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
         kind.random(rng, f"random_{i:04d}") for i in range(config.random_poses)
     ]
     topo = topology(config.topology)
+    faces = topo.faces[:, ::-1].copy() if config.mirror else topo.faces
+    reflect = np.array([-1.0 if config.mirror else 1.0, 1.0, 1.0])
 
     families = sorted({pose_family(p.name) for p in named})
     unseen_families = _held_out(families, config.test_pose_fraction, rng)
@@ -119,13 +124,14 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
 
     meshes, splits = [], {"train": [], "unseen_subjects": [], "unseen_poses": [], "unseen_both": []}
     for s, subject in enumerate(tqdm(subjects, desc="subjects", unit="subject")):
-        vertices = kind.place(topo.map(pose_bodies(subject, poses)), topo).astype(np.float32)
+        placed = kind.place(topo.map(pose_bodies(subject, poses)), topo)
+        vertices = (placed * reflect).astype(np.float32)
         for pose, v in zip(poses, vertices, strict=True):
             file = f"meshes/s{s:03d}_{pose.name}.obj"
-            check_mesh(v, topo.faces, file)
-            if kind.closed and not iep_geom.validate(v, topo.faces)["closed_manifold"]:
+            check_mesh(v, faces, file)
+            if kind.closed and not iep_geom.validate(v, faces)["closed_manifold"]:
                 raise ValueError(f"{file}: not a closed, connected manifold")
-            iep_geom.save_mesh(root / file, v, topo.faces)
+            iep_geom.save_mesh(root / file, v, faces)
             meshes.append({"file": file, "subject": s, "pose": pose.name})
             new_subject = s in unseen_subjects
             new_pose = pose_family(pose.name) in unseen_families
@@ -140,6 +146,7 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
     dataset = {
         "format": FORMAT,
         "kind": config.kind,
+        "mirrored": config.mirror,
         "topology": config.topology,
         "subject_ranges": asdict(config.subject_ranges),
         "vertices": int(topo.weights.shape[0]),
@@ -163,7 +170,7 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
     sample = meshes[:: max(1, len(meshes) // config.preview_count)][: config.preview_count]
     render_grid(
         [
-            (iep_geom.load_mesh(root / m["file"])[0], topo.faces, f"s{m['subject']} {m['pose']}")
+            (iep_geom.load_mesh(root / m["file"])[0], faces, f"s{m['subject']} {m['pose']}")
             for m in sample
         ],
         root / "preview.png",
