@@ -6,7 +6,9 @@
 use glam::Vec3;
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    let Some((&count, rest)) = data.split_first() else { return };
+    let Some((&count, rest)) = data.split_first() else {
+        return;
+    };
     let count = usize::from(count);
     if rest.len() < 12 * count {
         return;
@@ -15,7 +17,13 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     let word = |b: &[u8]| [b[0], b[1], b[2], b[3]];
     let positions = head
         .chunks_exact(12)
-        .map(|c| Vec3::new(f32::from_le_bytes(word(c)), f32::from_le_bytes(word(&c[4..])), f32::from_le_bytes(word(&c[8..]))))
+        .map(|c| {
+            Vec3::new(
+                f32::from_le_bytes(word(c)),
+                f32::from_le_bytes(word(&c[4..])),
+                f32::from_le_bytes(word(&c[8..])),
+            )
+        })
         .collect();
     let faces = tail
         .chunks_exact(12)
@@ -23,7 +31,12 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
         .collect();
     if let Ok(mesh) = iep_geom::Mesh::new(positions, faces) {
         let report = mesh.validate();
-        assert!(report.degenerate_faces.iter().all(|&f| f < mesh.face_count()));
+        assert!(
+            report
+                .degenerate_faces
+                .iter()
+                .all(|&f| f < mesh.face_count())
+        );
         let _ = mesh.topology();
     }
 });
