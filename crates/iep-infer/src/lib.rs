@@ -25,5 +25,5 @@ pub use allocator::keep_freed_memory;
 pub use device::Device;
 pub use error::{InferError, Result};
 pub use metadata::{Metadata, Normalisation, PosePca};
-pub use model::{FORMAT, Model};
+pub use model::{FORMAT, MIN_VERTICES, Model};
 pub use pose::PoseCode;

@@ -11,6 +11,9 @@ use crate::error::{InferError, Result, first_line};
 use crate::metadata::Metadata;
 use crate::pose::PoseCode;
 
+/// The fewest vertices a mesh given to a model may have: the networks normalise over the
+/// points, which one point cannot (libtorch fails on it with no useful message).
+pub const MIN_VERTICES: usize = 3;
 /// The metadata `format` this version reads.
 pub const FORMAT: i64 = 1;
 
@@ -226,6 +229,15 @@ impl Model {
     /// `[B, N, 3]` vertices of meshes of one vertex count, on the model's device.
     fn vertices(&self, meshes: &[&Mesh]) -> Result<Tensor> {
         let n = meshes[0].vertex_count();
+        if n < MIN_VERTICES {
+            return Err(InferError::Shape {
+                what: "a mesh given to the model".into(),
+                expected: format!(
+                    "at least {MIN_VERTICES} vertices (the networks normalise over the points)"
+                ),
+                found: vec![meshes.len() as i64, n as i64, 3],
+            });
+        }
         let flat: Vec<f32> = meshes
             .iter()
             .flat_map(|m| m.positions().iter().flat_map(Vec3::to_array))

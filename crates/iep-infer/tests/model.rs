@@ -198,3 +198,40 @@ fn a_wrong_output_shape_is_refused() {
     let found = format!("[1, {}]", pose_dim + 1);
     assert!(err.to_string().contains(&found), "{err}");
 }
+
+/// Inputs at the edges of what a mesh can be: one triangle, a single vertex (one degenerate
+/// face), a pose source of another vertex count, and a shape of 200,000 vertices (far above
+/// any training set). Each is a finite result with the shape source's vertex count and faces,
+/// or a typed error; non-finite or empty meshes cannot be built at all (`Mesh::new` refuses
+/// them, tested in iep-geom).
+#[test]
+fn edge_case_inputs_are_results_or_typed_errors() {
+    use iep_geom::glam::Vec3;
+    let model = model();
+    let triangle = Mesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]]).unwrap();
+    let single = Mesh::new(vec![Vec3::ONE], vec![[0, 0, 0]]).unwrap();
+    let big = iep_geom::primitives::grid(447, 446, 0.01);
+    assert!(big.vertex_count() > 200_000);
+    let body = mesh("a.obj");
+    for (pose, shape, what) in [
+        (&triangle, &triangle, "one triangle"),
+        (&single, &body, "a single-vertex pose source"),
+        (&body, &single, "a single-vertex shape source"),
+        (&body, &small_shape(), "another vertex count"),
+        (&body, &big, "200,000 vertices"),
+    ] {
+        match model.transfer(pose, shape) {
+            Ok(out) => {
+                eprintln!("{what}: a result");
+                assert_eq!(out.vertex_count(), shape.vertex_count(), "{what}");
+                assert_eq!(out.faces(), shape.faces(), "{what}");
+                assert!(out.positions().iter().all(|p| p.is_finite()), "{what}");
+            }
+            Err(error) => {
+                eprintln!("{what}: {error}");
+                assert!(what.contains("single"), "{what}: {error}");
+                assert!(error.to_string().contains("at least 3 vertices"), "{error}");
+            }
+        }
+    }
+}
