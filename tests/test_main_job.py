@@ -66,24 +66,21 @@ def test_the_headless_screenshot_shows_the_same_scene(tmp_path: Path, env: dict[
         assert 0.03 < covered < 0.9, (i, covered)
 
 
-def test_the_viewer_opens_two_hands_with_the_hands_model(
-    tmp_path: Path, env: dict[str, str]
-) -> None:
-    """The bundled hand pair with the bundled hands model (learned method, refined): the
-    result view is nearer the geometric transfer (a's pose on b) than b's own flat hand."""
+def test_the_viewer_opens_two_hands_with_the_hands_model(tmp_path: Path, env: dict) -> None:
+    """The bundled hand pair with the bundled hands model (learned method, refined): a counts
+    three, b is flat, and the result view, like the geometric transfer's, has the fingers of
+    a's pose: less hand in the top third of the view (two raised fingers, not four) than b."""
     hands = REPO / "assets" / "hands"
-    pngs = {}
+    tops = {}
     for method in ("model", "geometric"):
-        pngs[method] = tmp_path / f"{method}.png"
+        png = tmp_path / f"{method}.png"
         args = [str(hands / "a.obj"), str(hands / "b.obj"), "--model", str(hands / "model.pt")]
-        args += ["--method", method, "--screenshot", str(pngs[method]), "--view-size", "200x300"]
+        args += ["--method", method, "--screenshot", str(png), "--view-size", "200x300"]
         run = run_viewer(args, env)
         assert run.returncode == 0, run.stderr[-3000:]
-    image = np.asarray(Image.open(pngs["model"]).convert("RGB"))
-    views = [foreground(image[:, 200 * i : 200 * (i + 1)]) for i in range(3)]
-    assert all(0.03 < v.mean() < 0.9 for v in views)
-    geometric = foreground(np.asarray(Image.open(pngs["geometric"]).convert("RGB"))[:, 400:])
-    # The learned result's silhouette is nearer the geometric transfer's than b's own.
-    overlap = (views[2] & geometric).sum() / (views[2] | geometric).sum()
-    unchanged = (views[1] & geometric).sum() / (views[1] | geometric).sum()
-    assert overlap > unchanged, (overlap, unchanged)
+        image = np.asarray(Image.open(png).convert("RGB"))
+        views = [foreground(image[:, 200 * i : 200 * (i + 1)]) for i in range(3)]
+        assert all(0.03 < v.mean() < 0.9 for v in views), method
+        tops[method] = [v[:100].mean() for v in views]  # pose source, shape source, result
+    b, model, geometric = tops["model"][1], tops["model"][2], tops["geometric"][2]
+    assert abs(model - geometric) < 0.5 * abs(b - geometric), tops
