@@ -41,7 +41,9 @@ def test_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Ten adults in the named poses on the small topology: two held-out subjects, so that
     every test split has pairs."""
     root = tmp_path_factory.mktemp("eval")
-    config = SynthConfig(10, ADULTS, random_poses=0, topology="2500", preview_count=4)
+    config = SynthConfig(
+        subjects=10, subject_ranges=ADULTS, random_poses=0, topology="2500", preview_count=4
+    )
     generate(root, config)
     return root
 

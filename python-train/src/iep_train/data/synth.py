@@ -65,8 +65,6 @@ KINDS = {
 class SynthConfig:
     """What :func:`generate` makes. The defaults are the default training set."""
 
-    #: ``body`` or ``hand`` (:data:`KINDS`); a hand set needs the ``hand`` topology.
-    kind: str = "body"
     subjects: int = 20
     subject_ranges: SubjectRanges = field(default_factory=SubjectRanges)
     #: Random poses within joint limits beside the named library; always training poses (the
@@ -80,6 +78,8 @@ class SynthConfig:
     test_subject_fraction: float = 0.2
     test_pose_fraction: float = 0.2
     preview_count: int = 12
+    #: ``body`` or ``hand`` (:data:`KINDS`); a hand set needs the ``hand`` topology.
+    kind: str = "body"
 
 
 def pose_family(name: str) -> str:
