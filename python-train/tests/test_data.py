@@ -89,7 +89,7 @@ def test_fixed_topologies_are_clean_and_weights_barycentric(name: str) -> None:
     rest = t.map(pose_bodies(Subject(0.2, 0.7, 0.6, 0.3, 0.5, 0.5), [POSES[3]]))[0]
     report = iep_geom.validate(rest.astype(np.float32), t.faces)
     if name == "hand":  # open at the wrist, like MANO's: one piece, manifold, clean
-        assert report["components"] == 1 and 0 < len(report["boundary_edges"]) < 40
+        assert report["components"] == 1 and 0 < report["boundary_edges"] < 40
         assert not len(report["non_manifold_edges"]) and not len(report["degenerate_faces"])
     else:
         assert report["closed_manifold"]
