@@ -126,10 +126,10 @@ def _labelled(spec: DataSpec) -> MeshDataset | None:
         return Faust(spec.path)
     if spec.format == "dfaust":
         return Dfaust(spec.path, frames="limp")
-    folder = ObjFolder(spec.path)
     labels_file = spec.path / LABELS
     if not labels_file.exists():
-        return None
+        return None  # checked before loading: the caller loads an unlabelled folder itself
+    folder = ObjFolder(spec.path)
     try:
         entries = {m["file"]: m for m in json.loads(labels_file.read_text())["meshes"]}
     except (ValueError, KeyError, TypeError) as e:
