@@ -171,11 +171,16 @@ mod tests {
     use super::*;
     use crate::error::MeshProblem;
 
-    fn read_text(text: &str) -> Result<Mesh> {
+    /// `bytes` written to `m.obj` in a fresh folder, read back.
+    fn read_bytes(bytes: &[u8]) -> Result<Mesh> {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("m.obj");
-        std::fs::write(&path, text).unwrap();
+        std::fs::write(&path, bytes).unwrap();
         read_obj(&path)
+    }
+
+    fn read_text(text: &str) -> Result<Mesh> {
+        read_bytes(text.as_bytes())
     }
 
     fn parse_error_line(err: GeomError) -> (usize, String) {
@@ -271,13 +276,6 @@ mod tests {
                 ..
             }
         ));
-    }
-
-    fn read_bytes(bytes: &[u8]) -> Result<Mesh> {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("m.obj");
-        std::fs::write(&path, bytes).unwrap();
-        read_obj(&path)
     }
 
     const TRIANGLE: &str = "v 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\n";
