@@ -39,7 +39,7 @@ pub use geodesic::{
     Connectivity, DEFAULT_ALL_PAIRS_BUDGET, DEFAULT_PATCH_SIZE, DistanceMatrix, GeodesicGraph,
     Patch, PathIncidence, links,
 };
-pub use io::{load_mesh, save_mesh};
+pub use io::{load_mesh, load_points, save_mesh};
 pub use laplacian::{cotan_laplacian, cotan_weights, mass_matrix, uniform_laplacian};
 pub use mesh::{Mesh, Validation, bounding_box, bounding_box_center};
 pub use metrics::{

@@ -283,7 +283,7 @@ pub fn bounding_box_center(points: &[Vec3]) -> Vec3 {
     (lo + hi) * 0.5
 }
 
-fn check_finite(positions: &[Vec3]) -> std::result::Result<(), MeshProblem> {
+pub(crate) fn check_finite(positions: &[Vec3]) -> std::result::Result<(), MeshProblem> {
     match positions.iter().position(|p| !p.is_finite()) {
         Some(vertex) => Err(MeshProblem::NonFiniteCoordinate {
             vertex,

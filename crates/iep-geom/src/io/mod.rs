@@ -15,6 +15,8 @@ mod ply;
 use std::fs::File;
 use std::path::Path;
 
+use glam::Vec3;
+
 pub use obj::{read_obj, write_obj};
 pub use ply::{PlyEncoding, read_ply, write_ply};
 
@@ -38,6 +40,36 @@ pub fn load_mesh(path: impl AsRef<Path>) -> Result<Mesh> {
     }
 }
 
+/// Reads the vertices of an `.obj` or `.ply` file, with or without faces: for callers that
+/// accept a point set (the model's pose encoder reads points only). Coordinates must be
+/// finite, and faces, where the file has them, must name vertices that exist.
+///
+/// ```
+/// # let dir = tempfile::tempdir().unwrap();
+/// # let path = dir.path().join("points.ply");
+/// std::fs::write(
+///     &path,
+///     "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n\
+///      property float z\nend_header\n0 0 0\n1 2 3\n",
+/// )
+/// .unwrap();
+/// assert!(iep_geom::load_mesh(&path).unwrap_err().to_string().contains("a point set"));
+/// let points = iep_geom::load_points(&path).unwrap();
+/// assert_eq!(points, [glam::Vec3::ZERO, glam::Vec3::new(1.0, 2.0, 3.0)]);
+/// ```
+pub fn load_points(path: impl AsRef<Path>) -> Result<Vec<Vec3>> {
+    let path = path.as_ref();
+    let positions = match MeshFormat::of(path)? {
+        MeshFormat::Obj => obj::read_obj_parts(path)?.positions,
+        MeshFormat::Ply => ply::read_ply_parts(path)?.positions,
+    };
+    crate::mesh::check_finite(&positions).map_err(|problem| GeomError::InvalidMesh {
+        origin: origin(path),
+        problem,
+    })?;
+    Ok(positions)
+}
+
 /// Writes a mesh as `.obj` or `.ply` (binary little-endian) by the extension, atomically.
 ///
 /// ```
@@ -53,6 +85,13 @@ pub fn save_mesh(path: impl AsRef<Path>, mesh: &Mesh) -> Result<()> {
         MeshFormat::Obj => write_obj(path, mesh),
         MeshFormat::Ply => write_ply(path, mesh, PlyEncoding::BinaryLittleEndian),
     }
+}
+
+/// What a reader found: the vertices, and the triangles (`None`: a PLY without a `face`
+/// element). Face corners are checked; nothing else is.
+struct Parts {
+    positions: Vec<Vec3>,
+    faces: Option<Vec<[u32; 3]>>,
 }
 
 enum MeshFormat {
@@ -153,5 +192,35 @@ mod tests {
             err.to_string().contains("/nonexistent/dir/out.obj"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn points_load_from_point_sets_and_meshes_and_keep_their_checks() {
+        let dir = tempfile::tempdir().unwrap();
+        let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/corpus");
+        let point_set = corpus.join("err_point_set.ply");
+        assert!(load_mesh(&point_set).is_err());
+        let points = load_points(&point_set).unwrap();
+        assert!(!points.is_empty());
+
+        // A mesh's points are its vertices, in order; an OBJ of `v` lines only is a point set.
+        let mesh = crate::primitives::icosphere(1);
+        let path = dir.path().join("sphere.ply");
+        save_mesh(&path, &mesh).unwrap();
+        assert_eq!(load_points(&path).unwrap(), mesh.positions());
+        let obj = dir.path().join("points.obj");
+        std::fs::write(&obj, "v 0 0 0\nv 1 2 3\n").unwrap();
+        assert_eq!(load_points(&obj).unwrap()[1], Vec3::new(1.0, 2.0, 3.0));
+
+        // Not finite, or a face naming a missing vertex: errors naming the file.
+        for (name, text) in [
+            ("inf.obj", "v 0 0 0\nv inf 0 0\n"),
+            ("face.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n"),
+        ] {
+            let path = dir.path().join(name);
+            std::fs::write(&path, text).unwrap();
+            let err = load_points(&path).unwrap_err().to_string();
+            assert!(err.contains(name), "{err}");
+        }
     }
 }

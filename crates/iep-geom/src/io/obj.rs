@@ -10,7 +10,7 @@ use std::path::Path;
 
 use glam::Vec3;
 
-use super::{fan, io_error, origin};
+use super::{Parts, fan, io_error, origin};
 use crate::error::{GeomError, Result};
 use crate::fs::write_atomically;
 use crate::mesh::Mesh;
@@ -32,6 +32,16 @@ use crate::mesh::Mesh;
 /// [`GeomError::InvalidMesh`] with [`crate::MeshProblem::FaceIndexOutOfRange`] (the face
 /// counted in `f` lines, the vertex from 0), its origin the file and line.
 pub fn read_obj(path: &Path) -> Result<Mesh> {
+    let parts = read_obj_parts(path)?;
+    Mesh::from_parts(
+        parts.positions,
+        parts.faces.unwrap_or_default(),
+        &origin(path),
+    )
+}
+
+/// The vertices and triangles of an OBJ file, every face corner checked, no face required.
+pub(super) fn read_obj_parts(path: &Path) -> Result<Parts> {
     let bytes = std::fs::read(path).map_err(io_error(path))?;
     let text = decode(path, &bytes)?;
     let mut positions = Vec::new();
@@ -111,7 +121,10 @@ pub fn read_obj(path: &Path) -> Result<Mesh> {
             }
         })?;
     }
-    Mesh::from_parts(positions, faces, &origin(path))
+    Ok(Parts {
+        positions,
+        faces: Some(faces),
+    })
 }
 
 /// The file's bytes as UTF-8-compatible text: UTF-16 (with its byte order mark) decoded, a

@@ -12,7 +12,7 @@ use ply_rs_bw::ply::{
 };
 use ply_rs_bw::writer::Writer;
 
-use super::{fan, open, origin};
+use super::{Parts, fan, open, origin};
 use crate::error::{GeomError, Result};
 use crate::fs::write_atomically;
 use crate::mesh::Mesh;
@@ -30,6 +30,20 @@ pub enum PlyEncoding {
 ///
 /// Errors name the file, and the line for ASCII files and headers; faces are named by index.
 pub fn read_ply(path: &Path) -> Result<Mesh> {
+    let Parts { positions, faces } = read_ply_parts(path)?;
+    let faces = faces.ok_or_else(|| GeomError::Format {
+        path: path.to_path_buf(),
+        message: format!(
+            "a point set ({} vertices, no `face` element), where a mesh is needed",
+            positions.len()
+        ),
+    })?;
+    Mesh::from_parts(positions, faces, &origin(path))
+}
+
+/// The vertices of a PLY file and its triangles where it has a `face` element (none: a point
+/// set), every face corner checked.
+pub(super) fn read_ply_parts(path: &Path) -> Result<Parts> {
     let mut reader = BufReader::new(open(path)?);
     let ply = Parser::<DefaultElement>::new()
         .read_ply(&mut reader)
@@ -69,12 +83,12 @@ pub fn read_ply(path: &Path) -> Result<Mesh> {
         positions.push(Vec3::from_array(xyz));
     }
 
-    let faces_in = ply.payload.get("face").ok_or_else(|| {
-        format_error(format!(
-            "a point set ({} vertices, no `face` element), where a mesh is needed",
-            positions.len()
-        ))
-    })?;
+    let Some(faces_in) = ply.payload.get("face") else {
+        return Ok(Parts {
+            positions,
+            faces: None,
+        });
+    };
     let mut faces = Vec::with_capacity(faces_in.len());
     for (f, element) in faces_in.iter().enumerate() {
         let corners = element
@@ -97,7 +111,10 @@ pub fn read_ply(path: &Path) -> Result<Mesh> {
             }
         })?;
     }
-    Mesh::from_parts(positions, faces, &origin(path))
+    Ok(Parts {
+        positions,
+        faces: Some(faces),
+    })
 }
 
 /// Writes a mesh as PLY (`float` x, y, z; `uchar`-counted `int` index lists), atomically.
