@@ -84,6 +84,36 @@ def test_iep_transfer_agrees_with_python(fixtures: Path, small_shape: Path, tmp_
         np.testing.assert_allclose(got, python_transfer(model, pose, shape), rtol=0, atol=1e-5)
 
 
+def test_a_point_set_is_a_pose_source_for_the_model(
+    fixtures: Path, small_shape: Path, tmp_path: Path
+) -> None:
+    """A PLY without faces (a scan's points) is read as points where a pose source may be
+    points: the model's result is the one for the mesh of those points; the geometric method
+    refuses it, saying why."""
+    model = fixtures / "model.pt"
+    pose, _ = iep_geom.load_mesh(REPO / "assets" / "a.obj")
+    points = tmp_path / "scan.ply"
+    header = (
+        f"ply\nformat ascii 1.0\nelement vertex {len(pose)}\n"
+        "property float x\nproperty float y\nproperty float z\nend_header\n"
+    )
+    points.write_text(header + "".join(f"{x!r} {y!r} {z!r}\n" for x, y, z in pose.tolist()))
+    out = tmp_path / "from_points.obj"
+    args = ["transfer", "--method", "model", "--no-refine", "--model", str(model)]
+    run = iep(*args, "--device", "cpu", "--pose", str(points), "--shape", str(small_shape),
+              "--out", str(out))  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    shape, faces = iep_geom.load_mesh(small_shape)
+    got, got_faces = iep_geom.load_mesh(out)
+    np.testing.assert_array_equal(got_faces, faces)
+    np.testing.assert_allclose(got, python_transfer(model, pose, shape), rtol=0, atol=1e-5)
+
+    run = iep("transfer", "--method", "geometric", "--pose", str(points), "--shape",
+              str(small_shape), "--out", str(tmp_path / "x.obj"))  # fmt: skip
+    assert run.returncode != 0
+    assert "scan.ply" in run.stderr and "point set" in run.stderr, run.stderr
+
+
 def test_iep_refines_the_models_result_by_default(
     fixtures: Path, small_shape: Path, tmp_path: Path
 ) -> None:

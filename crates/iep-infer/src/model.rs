@@ -136,6 +136,14 @@ impl Model {
         Ok(self.encode_poses(&[pose])?.remove(0))
     }
 
+    /// The pose code of a point set (the pose encoder reads points only: a scan or a point
+    /// cloud without faces is a pose source too; see [`iep_geom::load_points`]).
+    pub fn encode_points(&self, points: &[Vec3]) -> Result<PoseCode> {
+        let z = self.call("encode_pose", &[self.points(&[points])?])?;
+        self.expect_shape(&z, "encode_pose's result", &[1, self.pose_dim()])?;
+        Ok(PoseCode(to_vec(&z)?))
+    }
+
     /// Pose codes of several meshes, batched where their vertex counts agree.
     pub fn encode_poses(&self, poses: &[&Mesh]) -> Result<Vec<PoseCode>> {
         let mut codes = Vec::with_capacity(poses.len());
@@ -228,22 +236,28 @@ impl Model {
 
     /// `[B, N, 3]` vertices of meshes of one vertex count, on the model's device.
     fn vertices(&self, meshes: &[&Mesh]) -> Result<Tensor> {
-        let n = meshes[0].vertex_count();
+        let points: Vec<&[Vec3]> = meshes.iter().map(|m| m.positions()).collect();
+        self.points(&points)
+    }
+
+    /// `[B, N, 3]` point sets of one size, on the model's device.
+    fn points(&self, sets: &[&[Vec3]]) -> Result<Tensor> {
+        let n = sets[0].len();
         if n < MIN_VERTICES {
             return Err(InferError::Shape {
                 what: "a mesh given to the model".into(),
                 expected: format!(
                     "at least {MIN_VERTICES} vertices (the networks normalise over the points)"
                 ),
-                found: vec![meshes.len() as i64, n as i64, 3],
+                found: vec![sets.len() as i64, n as i64, 3],
             });
         }
-        let flat: Vec<f32> = meshes
+        let flat: Vec<f32> = sets
             .iter()
-            .flat_map(|m| m.positions().iter().flat_map(Vec3::to_array))
+            .flat_map(|p| p.iter().flat_map(Vec3::to_array))
             .collect();
         Ok(Tensor::f_from_slice(&flat)?
-            .f_view([meshes.len() as i64, n as i64, 3])?
+            .f_view([sets.len() as i64, n as i64, 3])?
             .f_to_device(self.device.to_tch())?)
     }
 

@@ -11,14 +11,16 @@
 //! Meshes are OBJ or PLY by extension; every output is written atomically. `transfer`'s
 //! default method, `auto`, uses the geometric transfer through vertex correspondence
 //! (iep-geom's ARAP, no model needed) where pose and shape source share their faces, and the
-//! model where they do not.
+//! model where they do not. A pose source may be a point set (a PLY without faces, an OBJ of
+//! `v` lines): the model reads its pose.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
+use iep_geom::glam::Vec3;
 use iep_geom::{Mesh, ShapeTransfer, TransferOptions};
-use iep_infer::{Device, Model};
+use iep_infer::{Device, Model, PoseCode};
 use indicatif::{ProgressBar, ProgressStyle};
 
 /// The bundled model.
@@ -170,6 +172,36 @@ fn read(path: &Path, role: &str) -> Result<Mesh> {
     iep_geom::load_mesh(path).with_context(|| format!("reading the {role}"))
 }
 
+/// A pose source: a mesh, or a point set (a file without faces), whose pose only the model
+/// can read (its pose encoder takes points).
+enum PoseSource {
+    Mesh(Mesh),
+    Points(Vec<Vec3>),
+}
+
+impl PoseSource {
+    /// Reads a mesh, or a point set where the file has no faces.
+    fn read(path: &Path, role: &str) -> Result<PoseSource> {
+        match iep_geom::load_mesh(path) {
+            Ok(mesh) => Ok(PoseSource::Mesh(mesh)),
+            // Only a file without faces reads as points where it does not read as a mesh.
+            Err(not_a_mesh) => match iep_geom::load_points(path) {
+                Ok(points) => Ok(PoseSource::Points(points)),
+                Err(_) => Err(anyhow::Error::new(not_a_mesh))
+                    .with_context(|| format!("reading the {role}")),
+            },
+        }
+    }
+
+    /// The model's pose code of it.
+    fn code(&self, model: &Model) -> Result<PoseCode> {
+        Ok(match self {
+            PoseSource::Mesh(mesh) => model.encode_pose(mesh)?,
+            PoseSource::Points(points) => model.encode_points(points)?,
+        })
+    }
+}
+
 fn write(path: &Path, mesh: &Mesh) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -230,10 +262,16 @@ impl<'a> Transferer<'a> {
         }
     }
 
-    fn transfer(&mut self, pose: &Mesh, pose_path: &Path) -> Result<Mesh> {
-        let shared = self.shape.same_topology(pose);
+    fn transfer(&mut self, pose: &PoseSource, pose_path: &Path) -> Result<Mesh> {
+        let shared = match pose {
+            PoseSource::Mesh(mesh) => self.shape.same_topology(mesh).map(|()| mesh),
+            PoseSource::Points(points) => Err(iep_geom::GeomError::TopologyMismatch(format!(
+                "it is a point set of {} points, without faces",
+                points.len()
+            ))),
+        };
         match (self.method, shared) {
-            (Method::Geometric | Method::Auto, Ok(())) => {
+            (Method::Geometric | Method::Auto, Ok(pose)) => {
                 let geometric =
                     factored(&mut self.geometric, &self.shape, TransferOptions::default())?;
                 Ok(geometric.transfer(pose)?)
@@ -255,7 +293,10 @@ impl<'a> Transferer<'a> {
                     self.model = Some(model?);
                 }
                 let model = self.model.as_ref().expect("just loaded");
-                let raw = model.transfer(pose, &self.shape)?;
+                let raw = match pose {
+                    PoseSource::Mesh(mesh) => model.transfer(mesh, &self.shape)?,
+                    PoseSource::Points(_) => model.decode(&pose.code(model)?, &self.shape)?,
+                };
                 if !self.refine {
                     return Ok(raw);
                 }
@@ -290,7 +331,7 @@ fn transfer(
     let shape = read(shape_path, "shape source")?;
     let mut transferer = Transferer::new(method, refine, shape, model_args);
     if !pose.is_dir() {
-        let result = transferer.transfer(&read(pose, "pose source")?, pose)?;
+        let result = transferer.transfer(&PoseSource::read(pose, "pose source")?, pose)?;
         return write(out, &result);
     }
     let mut poses: Vec<PathBuf> = std::fs::read_dir(pose)
@@ -338,7 +379,7 @@ fn transfer(
                 .to_string_lossy()
                 .into_owned(),
         );
-        let result = transferer.transfer(&read(path, "pose source")?, path)?;
+        let result = transferer.transfer(&PoseSource::read(path, "pose source")?, path)?;
         write(&result_path(path), &result)?;
         bar.inc(1);
     }
@@ -357,8 +398,8 @@ fn interpolate(
     if steps < 2 {
         bail!("--steps must be at least 2 (both ends), got {steps}");
     }
-    let a = model.encode_pose(&read(from, "first pose source")?)?;
-    let b = model.encode_pose(&read(to, "last pose source")?)?;
+    let a = PoseSource::read(from, "first pose source")?.code(model)?;
+    let b = PoseSource::read(to, "last pose source")?.code(model)?;
     let shape = read(shape, "shape source")?;
     let bar = progress(steps);
     for i in 0..steps {
