@@ -84,6 +84,8 @@ impl ViewerApp {
         if files.is_empty() {
             return;
         }
+        // Opening happens after this frame's panel was drawn: draw again to show what came of it.
+        ctx.request_repaint();
         let (models, meshes): (Vec<PathBuf>, Vec<PathBuf>) = files
             .iter()
             .map(|f| f.path().to_path_buf())

@@ -22,11 +22,13 @@ use crate::views::Views;
 use capture::Measure;
 use files::Purpose;
 use requests::{Requests, Timings};
+use soak::Soak;
 
 mod capture;
 mod files;
 mod panel;
 mod requests;
+mod soak;
 
 /// The views' aspect ratio before the first layout (about that of a 1400 × 720 window).
 const VIEW_ASPECT: f32 = 0.47;
@@ -49,6 +51,9 @@ pub struct Options {
     pub device: Device,
     /// Save a screenshot of the whole window here once the result is shown, then close.
     pub window_screenshot: Option<PathBuf>,
+    /// Move the blend slider every frame for this long once the result is shown, report the
+    /// requests and memory, then close (`--soak`).
+    pub soak: Option<Duration>,
 }
 
 /// The model's state.
@@ -109,6 +114,7 @@ pub struct ViewerApp {
     window_screenshot: Option<PathBuf>,
     screenshot_requested: bool,
     measure: Measure,
+    soak: Option<Soak>,
 }
 
 impl ViewerApp {
@@ -178,9 +184,46 @@ impl ViewerApp {
             window_screenshot: options.window_screenshot,
             screenshot_requested: false,
             measure: Measure::default(),
+            soak: options.soak.map(Soak::new),
         };
         app.new_pair();
         Ok(app)
+    }
+
+    // --- what is on screen (read by the UI tests and the soak) -------------------------------
+
+    /// The meshes on screen: a, b and the result once it came.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The pose controls as they are now.
+    pub fn controls(&self) -> &Controls {
+        &self.controls
+    }
+
+    /// The method in use for the current pair.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// The error shown at the top of the panel, until dismissed.
+    pub fn error(&self) -> Option<&str> {
+        self.status.error.as_deref()
+    }
+
+    /// The model's file once it loaded.
+    pub fn model_path(&self) -> Option<&Path> {
+        match &self.model {
+            ModelState::Ready { path, .. } => Some(path),
+            ModelState::Missing(_) | ModelState::Loading(_) => None,
+        }
+    }
+
+    /// Result requests sent so far, and how many of them are still unanswered (a request is
+    /// answered when its result, or a newer one, is on screen).
+    pub fn requests(&self) -> (u64, usize) {
+        (self.requests.next_id, self.requests.sent.len())
     }
 
     // --- state changes ---------------------------------------------------------------------
@@ -189,6 +232,8 @@ impl ViewerApp {
     /// the new codes (and, with the geometric method, the result).
     fn new_pair(&mut self) {
         self.requests.generation += 1;
+        // Requests for the old pair will not be answered (the worker drops them).
+        self.requests.sent.clear();
         self.codes = None;
         self.scene.result = None;
         self.colourings = PerRole::default();
@@ -285,6 +330,7 @@ impl ViewerApp {
                         self.gpu.textures[role],
                         egui::vec2(width, height),
                     ))
+                    .alt_text(role.title())
                     .sense(egui::Sense::click_and_drag());
                     let response = ui.add(image);
                     rects[role] = response.rect;
@@ -353,6 +399,7 @@ impl eframe::App for ViewerApp {
             .inner;
         self.handle_drops(&ctx, &rects);
         self.automatic_screenshot(&ctx);
+        self.soak_frame(&ctx);
         if self.dialog.is_some() {
             ctx.request_repaint_after(Duration::from_millis(100));
         }

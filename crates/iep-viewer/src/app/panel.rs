@@ -3,11 +3,12 @@
 
 use super::*;
 
-/// A path field with its action button and a "…" button for the file dialog; returns whether
-/// each button was clicked.
-fn path_row(ui: &mut egui::Ui, path: &mut String, action: &str) -> (bool, bool) {
+/// A labelled path field with its action button and a "…" button for the file dialog; returns
+/// whether each button was clicked.
+fn path_row(ui: &mut egui::Ui, label: &str, path: &mut String, action: &str) -> (bool, bool) {
+    let label = ui.small(label);
     ui.horizontal(|ui| {
-        ui.text_edit_singleline(path);
+        ui.text_edit_singleline(path).labelled_by(label.id);
         (ui.button(action).clicked(), ui.button("…").clicked())
     })
     .inner
@@ -76,7 +77,11 @@ impl ViewerApp {
     pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) -> Vec<Action> {
         let mut actions = Vec::new();
         if let Some(error) = self.status.error.clone() {
-            ui.colored_label(egui::Color32::from_rgb(230, 80, 80), format!("⚠ {error}"));
+            // Plain words: the default fonts have no warning sign (it would show as a box).
+            ui.colored_label(
+                egui::Color32::from_rgb(230, 80, 80),
+                format!("error: {error}"),
+            );
             if ui.button("dismiss").clicked() {
                 self.status.error = None;
             }
@@ -178,14 +183,13 @@ impl ViewerApp {
         ui.heading("Colour maps");
         for role in Role::ALL {
             let before = self.maps[role];
-            egui::ComboBox::from_id_salt(("map", role as usize))
+            egui::ComboBox::new(("map", role as usize), role.title())
                 .selected_text(self.maps[role].name())
                 .show_ui(ui, |ui| {
                     for map in ColourMap::ALL {
                         ui.selectable_value(&mut self.maps[role], map, map.name());
                     }
                 });
-            ui.label(role.title());
             if self.maps[role] != before {
                 self.colourings[role] = None;
             }
@@ -221,14 +225,20 @@ impl ViewerApp {
                 }
             }
         });
-        let (export, pick_export) = path_row(ui, &mut self.export_path, "export result");
+        let (export, pick_export) =
+            path_row(ui, "result file", &mut self.export_path, "export result");
         if export {
             actions.push(Action::ExportResult);
         }
         if pick_export {
             actions.push(Action::Pick(Purpose::ExportResult));
         }
-        let (shot, pick_shot) = path_row(ui, &mut self.screenshot_path, "screenshot");
+        let (shot, pick_shot) = path_row(
+            ui,
+            "screenshot file",
+            &mut self.screenshot_path,
+            "screenshot",
+        );
         if shot {
             actions.push(Action::SaveScreenshot);
         }

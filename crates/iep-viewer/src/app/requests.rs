@@ -94,14 +94,17 @@ impl ViewerApp {
                     result,
                     elapsed,
                 } if generation == self.requests.generation && id > self.requests.shown_id => {
+                    // This reply answers its request and every older one (the worker skips
+                    // to the newest), whether it brings a mesh or an error.
+                    self.requests.shown_id = id;
+                    let answered = self.requests.sent.iter().position(|(i, _)| *i == id);
+                    let sent =
+                        answered.and_then(|pos| self.requests.sent.drain(..=pos).next_back());
                     match result {
                         Ok(mesh) => {
-                            self.requests.shown_id = id;
                             self.timings.transfer = Some(elapsed);
-                            if let Some(pos) = self.requests.sent.iter().position(|(i, _)| *i == id)
-                            {
-                                self.timings.latency = Some(self.requests.sent[pos].1.elapsed());
-                                self.requests.sent.drain(..=pos);
+                            if let Some((_, at)) = sent {
+                                self.timings.latency = Some(at.elapsed());
                             }
                             self.set_result(mesh);
                         }
