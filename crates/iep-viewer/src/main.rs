@@ -4,6 +4,7 @@
 //! instead (no window; any wgpu adapter, software included).
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
@@ -59,6 +60,12 @@ struct Cli {
     /// Open the window, save a PNG of the whole window once the result is shown, and close.
     #[arg(long, value_name = "PNG", conflicts_with = "screenshot")]
     window_screenshot: Option<PathBuf>,
+    /// Open the window, move the blend slider every frame for SECONDS once the result is
+    /// shown, print the requests sent and answered and the memory at start and end, and close
+    /// (scripts/soak.sh).
+    #[arg(long, value_name = "SECONDS", value_parser = parse_seconds,
+          conflicts_with_all = ["screenshot", "window_screenshot"])]
+    soak: Option<Duration>,
 }
 
 /// `--method`: one method, or `None` for auto.
@@ -84,6 +91,14 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
             .ok_or(format!("{v:?}: expected a size from 16 to 8192 pixels"))
     };
     Ok((parse(w)?, parse(h)?))
+}
+
+fn parse_seconds(s: &str) -> Result<Duration, String> {
+    s.parse::<f64>()
+        .ok()
+        .filter(|t| (0.0..=86400.0).contains(t))
+        .map(Duration::from_secs_f64)
+        .ok_or(format!("{s:?}: expected seconds from 0 to 86400"))
 }
 
 fn parse_map(s: &str) -> Result<(Role, ColourMap), String> {
@@ -149,6 +164,7 @@ fn main() -> Result<()> {
         refine: !cli.no_refine,
         device: cli.device,
         window_screenshot: cli.window_screenshot,
+        soak: cli.soak,
     };
     let native = eframe::NativeOptions {
         viewport: eframe::egui::ViewportBuilder::default()

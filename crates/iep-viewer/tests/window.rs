@@ -4,9 +4,10 @@
 
 mod common;
 
+use std::path::Path;
 use std::process::Command;
 
-use common::{assert_lit_mesh, asset, coverage, model};
+use common::{assert_lit_mesh, asset, coverage, model, views_box};
 use iep_viewer::render::BACKGROUND;
 
 #[test]
@@ -24,11 +25,30 @@ fn the_window_shows_the_geometric_result_without_a_model() {
     three_lit_views(&["--no-model".as_ref()]);
 }
 
-/// Runs the window with `args` on the bundled a and b and checks its three views.
-fn three_lit_views(args: &[&std::ffi::OsStr]) {
+#[test]
+fn a_short_soak_leaves_no_request_unanswered() {
     let out = tempfile::tempdir().unwrap();
-    let png = out.path().join("window.png");
-    let runtime = out.path().join("xdg");
+    let run = run_window(
+        out.path(),
+        &["--no-model".as_ref(), "--soak".as_ref(), "5".as_ref()],
+    );
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let report = stdout
+        .lines()
+        .find(|l| l.starts_with("soak: "))
+        .unwrap_or_else(|| panic!("no soak report in {stdout:?}"));
+    let count = |what: &str| -> u64 {
+        let before = report.split(what).next().unwrap();
+        before.rsplit(", ").next().unwrap().trim().parse().unwrap()
+    };
+    assert!(count(" requests") > 10, "{report}");
+    assert_eq!(count(" unanswered"), 0, "{report}");
+}
+
+/// Runs the window under Xvfb with `args` on the bundled a and b, its runtime folder in `out`;
+/// returns its output (the run succeeded).
+fn run_window(out: &Path, args: &[&std::ffi::OsStr]) -> std::process::Output {
+    let runtime = out.join("xdg");
     std::fs::create_dir(&runtime).unwrap();
     std::fs::set_permissions(
         &runtime,
@@ -38,8 +58,6 @@ fn three_lit_views(args: &[&std::ffi::OsStr]) {
     let run = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1600x900x24"])
         .arg(env!("CARGO_BIN_EXE_iep-viewer"))
-        .arg("--window-screenshot")
-        .arg(&png)
         .args(args)
         .args([asset("a.obj"), asset("b.obj")])
         .env("XDG_RUNTIME_DIR", &runtime)
@@ -50,34 +68,18 @@ fn three_lit_views(args: &[&std::ffi::OsStr]) {
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
+    run
+}
+
+/// Runs the window with `args` on the bundled a and b and checks its three views.
+fn three_lit_views(args: &[&std::ffi::OsStr]) {
+    let out = tempfile::tempdir().unwrap();
+    let png = out.path().join("window.png");
+    let mut all = vec!["--window-screenshot".as_ref(), png.as_os_str()];
+    all.extend_from_slice(args);
+    run_window(out.path(), &all);
     let image = image::open(&png).unwrap().to_rgba8();
-    // The views: the box where the views' background colour appears.
-    let is_background = |x: u32, y: u32| {
-        let p = image.get_pixel(x, y).0;
-        p[..3]
-            .iter()
-            .zip(BACKGROUND)
-            .all(|(a, b)| a.abs_diff(b) <= 3)
-    };
-    let (mut x0, mut x1, mut y0, mut y1) = (u32::MAX, 0, u32::MAX, 0);
-    for y in 0..image.height() {
-        for x in 0..image.width() {
-            if is_background(x, y) {
-                (x0, x1, y0, y1) = (x0.min(x), x1.max(x + 1), y0.min(y), y1.max(y + 1));
-            }
-        }
-    }
-    assert!(
-        x1 > x0 && x1 - x0 > image.width() / 2,
-        "views span {x0}..{x1} of {}",
-        image.width()
-    );
-    assert!(
-        y1 - y0 > image.height() / 2,
-        "views span rows {y0}..{y1} of {}",
-        image.height()
-    );
-    let views = image::imageops::crop_imm(&image, x0, y0, x1 - x0, y1 - y0).to_image();
+    let views = views_box(&image);
     let third = views.width() / 3;
     for i in 0..3 {
         let c = coverage(&views, i * third, (i + 1) * third, BACKGROUND);

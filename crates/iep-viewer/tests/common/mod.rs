@@ -70,3 +70,40 @@ pub fn changed_fraction(a: &RgbaImage, b: &RgbaImage) -> f64 {
         .count();
     changed as f64 / (a.width() * a.height()) as f64
 }
+
+/// The views of a window capture: the box where the views' background colour appears (the
+/// three views side by side, titles excluded).
+pub fn views_box(image: &RgbaImage) -> RgbaImage {
+    let background = iep_viewer::render::BACKGROUND;
+    let is_background = |x: u32, y: u32| near_rgb(image, x, y, background);
+    let (mut x0, mut x1, mut y0, mut y1) = (u32::MAX, 0, u32::MAX, 0);
+    for y in 0..image.height() {
+        for x in 0..image.width() {
+            if is_background(x, y) {
+                (x0, x1, y0, y1) = (x0.min(x), x1.max(x + 1), y0.min(y), y1.max(y + 1));
+            }
+        }
+    }
+    assert!(
+        x1 > x0 && x1 - x0 > image.width() / 2,
+        "views span {x0}..{x1} of {}",
+        image.width()
+    );
+    assert!(
+        y1 - y0 > image.height() / 2,
+        "views span rows {y0}..{y1} of {}",
+        image.height()
+    );
+    image::imageops::crop_imm(image, x0, y0, x1 - x0, y1 - y0).to_image()
+}
+
+/// One of the three views of [`views_box`]'s crop (0: a, 1: b, 2: the result).
+pub fn view(views: &RgbaImage, index: u32) -> RgbaImage {
+    let third = views.width() / 3;
+    image::imageops::crop_imm(views, index * third, 0, third, views.height()).to_image()
+}
+
+fn near_rgb(image: &RgbaImage, x: u32, y: u32, colour: [u8; 3]) -> bool {
+    let p = image.get_pixel(x, y).0;
+    near([p[0], p[1], p[2]], colour, 3)
+}

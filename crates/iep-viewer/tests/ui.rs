@@ -1,0 +1,276 @@
+//! The viewer's interactive paths under egui_kittest (the egui project's own harness): the
+//! real [`ViewerApp`] with the real worker and our wgpu views on a software adapter, driven by
+//! pointer events and dropped files; each test checks the app's state and, where it matters,
+//! the rendered window.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use common::{asset, changed_fraction, model, view, views_box};
+use eframe::egui;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use iep_geom::Mesh;
+use iep_infer::Device;
+use iep_viewer::app::{Options, ViewerApp};
+use iep_viewer::role::Role;
+use iep_viewer::scene::{Controls, Method};
+
+/// The label of the blend slider with the geometric method (the panel's words).
+const BLEND: &str = "blend rotations b to a";
+/// Longest wait for the worker (a debug build's transfer or model load on a loaded machine);
+/// a guard against a hang, not a speed check.
+const PATIENCE: Duration = Duration::from_secs(300);
+
+/// The viewer on `pose` and `shape`, with `model` if given, in a 1400 × 720 window.
+fn viewer(pose: &Path, shape: &Path, model: Option<PathBuf>) -> Harness<'static, ViewerApp> {
+    let options = Options {
+        pose: pose.to_path_buf(),
+        shape: shape.to_path_buf(),
+        model,
+        method: None,
+        refine: true,
+        device: Device::Cpu,
+        window_screenshot: None,
+        soak: None,
+    };
+    Harness::builder()
+        .with_size(egui::vec2(1400.0, 720.0))
+        .wgpu()
+        .build_eframe(move |cc| ViewerApp::new(cc, options).expect("the viewer starts"))
+}
+
+/// Steps the harness until `done` holds of the app (the worker answers on its own thread).
+fn wait_for(harness: &mut Harness<'_, ViewerApp>, what: &str, done: impl Fn(&ViewerApp) -> bool) {
+    let start = Instant::now();
+    while !done(harness.state()) {
+        assert!(
+            start.elapsed() < PATIENCE,
+            "no {what} after {PATIENCE:?}; error: {:?}",
+            harness.state().error()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+        harness.step();
+    }
+    harness.step();
+}
+
+/// Waits until every request is answered and a result is on screen.
+fn settle(harness: &mut Harness<'_, ViewerApp>) {
+    wait_for(harness, "answered result", |app| {
+        app.scene().result.is_some() && app.requests().1 == 0
+    });
+}
+
+/// The rendered result view.
+fn result_view(harness: &mut Harness<'_, ViewerApp>) -> image::RgbaImage {
+    view(
+        &views_box(&harness.render().expect("the window renders")),
+        2,
+    )
+}
+
+/// The middle of the view of `role` (its image is named by the view's title).
+fn inside_view(harness: &Harness<'_, ViewerApp>, role: Role) -> egui::Pos2 {
+    harness
+        .get_by_role_and_label(egui::Role::Image, role.title())
+        .rect()
+        .center()
+}
+
+/// Whether some text in the window contains `text`.
+fn shows(harness: &Harness<'_, ViewerApp>, text: &str) -> bool {
+    harness
+        .query_all_by(|node| node.value().is_some_and(|v| v.contains(text)))
+        .next()
+        .is_some()
+}
+
+/// A file on disk, dropped as the window system hands it over.
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+/// Drops `path` on the window with the pointer at `at`.
+fn drop_file(harness: &mut Harness<'_, ViewerApp>, path: &Path, at: egui::Pos2) {
+    harness.hover_at(at);
+    harness
+        .input_mut()
+        .dropped_files
+        .push(std::sync::Arc::new(Dropped(path.to_path_buf())));
+    harness.run();
+}
+
+/// Drags the slider labelled `label` from its handle at `from` (a fraction of its width) to `to`.
+fn drag_slider(harness: &mut Harness<'_, ViewerApp>, label: &str, from: f32, to: f32) {
+    let rect = harness
+        .get_by_role_and_label(egui::Role::Slider, label)
+        .rect();
+    let at = |t: f32| egui::pos2(rect.left() + t * rect.width(), rect.center().y);
+    harness.drag_at(at(from));
+    harness.step();
+    for k in 1..=8 {
+        harness.hover_at(at(from + (to - from) * k as f32 / 8.0));
+        harness.step();
+    }
+    harness.drop_at(at(to));
+    harness.step();
+}
+
+fn max_distance(a: &Mesh, b: &Mesh) -> f32 {
+    a.positions()
+        .iter()
+        .zip(b.positions())
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn dragging_the_blend_slider_requests_and_shows_a_new_result() {
+    let mut h = viewer(&asset("a.obj"), &asset("b.obj"), None);
+    settle(&mut h);
+    assert_eq!(h.state().method(), Method::Geometric, "a and b share faces");
+    let before = h.state().scene().result.clone().unwrap();
+    let pixels_before = result_view(&mut h);
+    let (sent_before, _) = h.state().requests();
+    let full = h.state().controls().blend;
+
+    // The handle is where `full` sits in the slider's range; drag it to the range's first quarter.
+    let range = Controls::BLEND_RANGE;
+    let t = (full - range.start()) / (range.end() - range.start());
+    drag_slider(&mut h, BLEND, t, 0.25);
+    let blend = h.state().controls().blend;
+    assert!(
+        blend < full - 0.5,
+        "the drag moved the blend from {full} to {blend}"
+    );
+    let (sent, _) = h.state().requests();
+    assert!(
+        sent > sent_before,
+        "the drag sent requests ({sent_before} → {sent})"
+    );
+
+    settle(&mut h);
+    let after = h.state().scene().result.clone().unwrap();
+    let moved = max_distance(&before, &after);
+    assert!(moved > 0.05, "the result moved {moved} m");
+    let changed = changed_fraction(&pixels_before, &result_view(&mut h));
+    assert!(
+        changed > 0.01,
+        "{changed} of the result view's pixels changed"
+    );
+}
+
+#[test]
+fn swap_exchanges_a_and_b_and_reset_restores_the_controls() {
+    let (a, b) = (asset("a.obj"), asset("b.obj"));
+    let mut h = viewer(&a, &b, None);
+    settle(&mut h);
+    let reset = Controls::reset(0).blend;
+    drag_slider(&mut h, BLEND, 0.9, 0.4);
+    assert_ne!(h.state().controls().blend, reset);
+
+    h.get_by_label("reset").click();
+    h.step();
+    assert_eq!(h.state().controls().blend, reset);
+
+    let result_before = h.state().scene().result.clone().unwrap();
+    h.get_by_label("swap a and b").click();
+    h.step();
+    assert_eq!(h.state().scene().pose.path, b);
+    assert_eq!(h.state().scene().shape.path, a);
+    settle(&mut h);
+    let result = h.state().scene().result.clone().unwrap();
+    // Now a re-posed: a's own body (its edges), not the old result.
+    let shape = h.state().scene().shape.mesh.clone();
+    assert_eq!(result.vertex_count(), shape.vertex_count());
+    assert!(max_distance(&result_before, &result) > 0.05);
+}
+
+#[test]
+fn a_broken_obj_dropped_on_a_view_shows_its_error_and_keeps_the_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let broken = dir.path().join("broken.obj");
+    std::fs::write(&broken, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
+    let mut h = viewer(&asset("a.obj"), &asset("b.obj"), None);
+    settle(&mut h);
+    let pose_before = h.state().scene().pose.mesh.clone();
+
+    let at = inside_view(&h, Role::Pose);
+    drop_file(&mut h, &broken, at);
+    let error = h.state().error().expect("an error is shown").to_string();
+    assert!(error.contains("broken.obj"), "{error}");
+    assert!(error.contains("line 4"), "{error}");
+    assert!(shows(&h, "broken.obj"), "the window shows the error");
+    assert_eq!(h.state().scene().pose.path, asset("a.obj"));
+    assert!(std::sync::Arc::ptr_eq(
+        &pose_before,
+        &h.state().scene().pose.mesh
+    ));
+
+    h.get_by_label("dismiss").click();
+    h.run();
+    assert!(h.state().error().is_none());
+    assert!(!shows(&h, "broken.obj"));
+}
+
+#[test]
+fn a_model_file_of_the_wrong_format_shows_its_error_and_keeps_the_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let wrong = dir.path().join("wrong.pt");
+    std::fs::copy(asset("a.obj"), &wrong).unwrap();
+    let mut h = viewer(&asset("a.obj"), &asset("b.obj"), Some(model()));
+    wait_for(&mut h, "model", |app| app.model_path().is_some());
+
+    let at = inside_view(&h, Role::Result);
+    drop_file(&mut h, &wrong, at);
+    wait_for(&mut h, "error", |app| app.error().is_some());
+    let error = h.state().error().unwrap().to_string();
+    assert!(error.contains("wrong.pt"), "{error}");
+    assert!(shows(&h, "wrong.pt"), "the window shows the error");
+    assert_eq!(h.state().model_path(), Some(model().as_path()));
+}
+
+#[test]
+fn a_mesh_of_another_vertex_count_dropped_on_the_shape_view_is_transferred_by_the_model() {
+    let mut h = viewer(&asset("a.obj"), &asset("b.obj"), Some(model()));
+    wait_for(&mut h, "model", |app| app.model_path().is_some());
+    settle(&mut h);
+    let pixels_before = result_view(&mut h);
+
+    let hand = asset("hands/b.obj");
+    let at = inside_view(&h, Role::Shape);
+    drop_file(&mut h, &hand, at);
+    assert_eq!(h.state().scene().shape.path, hand);
+    assert_eq!(
+        h.state().method(),
+        Method::Model,
+        "a and the hand share no faces"
+    );
+    wait_for(&mut h, "result on the hand", |app| {
+        app.scene()
+            .result
+            .as_ref()
+            .is_some_and(|r| r.vertex_count() == app.scene().shape.mesh.vertex_count())
+            && app.requests().1 == 0
+    });
+    let result = h.state().scene().result.clone().unwrap();
+    assert_eq!(result.faces(), h.state().scene().shape.mesh.faces());
+    assert!(h.state().error().is_none(), "{:?}", h.state().error());
+    let changed = changed_fraction(&pixels_before, &result_view(&mut h));
+    assert!(
+        changed > 0.01,
+        "{changed} of the result view's pixels changed"
+    );
+}
