@@ -38,6 +38,14 @@ def test_load_keeps_vertex_order_and_unreferenced_vertices(tmp_path: Path) -> No
     assert iep_geom.validate(v, f)["unreferenced_vertices"].tolist() == [1]
 
 
+def test_a_file_without_faces_loads_as_points_only(tmp_path: Path) -> None:
+    path = tmp_path / "scan.obj"
+    path.write_text("v 0 0 0\nv 1 2 3\n")
+    with pytest.raises(ValueError, match=r"scan\.obj.*no faces"):
+        iep_geom.load_mesh(path)
+    assert iep_geom.load_points(path).tolist() == [[0, 0, 0], [1, 2, 3]]
+
+
 def test_load_errors_name_the_file_and_line(tmp_path: Path) -> None:
     with pytest.raises(OSError, match=r"missing\.obj"):
         iep_geom.load_mesh(tmp_path / "missing.obj")

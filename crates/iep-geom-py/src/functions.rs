@@ -29,6 +29,19 @@ pub(crate) fn load_mesh<'py>(py: Python<'py>, path: PathBuf) -> PyResult<MeshArr
     Ok((vec3_array(py, mesh.positions()), f.into_pyarray(py)))
 }
 
+/// load_points(path) -> V float32[n,3]: the vertices of an OBJ or PLY file, faces or none
+/// (a point set).
+#[pyfunction]
+pub(crate) fn load_points<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    let points = py
+        .detach(|| iep_geom::load_points(&path))
+        .map_err(to_py_err)?;
+    Ok(vec3_array(py, &points))
+}
+
 /// save_mesh(path, V, F): writes OBJ or PLY (binary) by the extension, atomically.
 #[pyfunction]
 #[pyo3(name = "save_mesh")]

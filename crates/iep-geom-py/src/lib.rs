@@ -44,6 +44,7 @@ fn iep_geom_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(arap::correspondence_transfer, m)?)?;
     m.add_function(wrap_pyfunction!(functions::edge_length_error, m)?)?;
     m.add_function(wrap_pyfunction!(functions::load_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::load_points, m)?)?;
     m.add_function(wrap_pyfunction!(functions::save_mesh_py, m)?)?;
     m.add_function(wrap_pyfunction!(functions::validate, m)?)?;
     m.add_function(wrap_pyfunction!(functions::uniform_laplacian, m)?)?;

@@ -18,7 +18,15 @@ fn every_corpus_file_loads_or_fails_as_its_name_says() {
             let error = load_mesh(&path)
                 .err()
                 .unwrap_or_else(|| panic!("{name} loaded"));
-            assert!(error.to_string().contains(&name), "{name}: {error}");
+            let message = error.to_string();
+            assert!(message.contains(&name), "{name}: {message}");
+            // One readable line: no parser internals.
+            assert!(
+                !message.contains('\n')
+                    && !message.contains("\\n")
+                    && !message.contains("ParseError"),
+                "{name}: {message:?}"
+            );
         } else {
             continue;
         }

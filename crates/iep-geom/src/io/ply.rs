@@ -51,10 +51,7 @@ pub(super) fn read_ply_parts(path: &Path) -> Result<Parts> {
             Some(line) => GeomError::Parse {
                 path: path.to_path_buf(),
                 line,
-                message: e
-                    .to_string()
-                    .trim_start_matches(&format!("Line {line}: "))
-                    .to_string(),
+                message: parser_message(&e.to_string(), line),
             },
             None => GeomError::Format {
                 path: path.to_path_buf(),
@@ -115,6 +112,33 @@ pub(super) fn read_ply_parts(path: &Path) -> Result<Parts> {
         positions,
         faces: Some(faces),
     })
+}
+
+/// ply-rs-bw's message for a line, made one readable sentence: its first line without the
+/// line number, and the offending text (`String: '…'`) quoted; the parser's internal state
+/// (`Error: ParseError { … }`) is dropped.
+fn parser_message(message: &str, line: usize) -> String {
+    let mut lines = message.lines();
+    let first = lines.next().unwrap_or_default();
+    let what = first
+        .trim_start_matches(&format!("Line {line}: "))
+        .trim_end_matches('.');
+    let text = message
+        .split_once("String: '")
+        .and_then(|(_, rest)| rest.split_once("\n'").or_else(|| rest.rsplit_once('\'')))
+        .map(|(text, _)| text.trim());
+    let detail = lines
+        .map(str::trim)
+        .find_map(|l| l.strip_prefix("Error: "))
+        .filter(|d| !d.contains('{'));
+    let mut out = what.to_string();
+    if let Some(text) = text {
+        out += &format!(" {text:?}");
+    }
+    if let Some(detail) = detail {
+        out += &format!(": {}", detail.trim_end_matches('.'));
+    }
+    out
 }
 
 /// Writes a mesh as PLY (`float` x, y, z; `uchar`-counted `int` index lists), atomically.
