@@ -32,7 +32,8 @@ def read(path: Path) -> tuple[str, str]:
         for key in ("degenerate_faces", "unreferenced_vertices")
         if len(report[key])
     ]
-    return "mesh", f"{len(v)} vertices, {len(f)} faces" + (f" ({', '.join(notes)})" if notes else "")
+    detail = f"{len(v)} vertices, {len(f)} faces"
+    return "mesh", detail + (f" ({', '.join(notes)})" if notes else "")
 
 
 def main() -> int:
