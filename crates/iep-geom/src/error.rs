@@ -52,6 +52,18 @@ pub enum GeomError {
         /// The element that is wrong.
         problem: MeshProblem,
     },
+    /// A frame of a sequence cannot be read or does not share the first frame's faces.
+    #[error("{sequence}, frame {frame} ({name}): {error}")]
+    Frame {
+        /// The sequence (a folder, or `FILE.hdf5:KEY`).
+        sequence: String,
+        /// The frame's index, from 0.
+        frame: usize,
+        /// The frame's name (its file's stem, or its number).
+        name: String,
+        /// What is wrong with it.
+        error: Box<GeomError>,
+    },
     /// Two meshes that must share one topology do not.
     #[error("the meshes do not share one topology: {0}")]
     TopologyMismatch(String),

@@ -30,6 +30,7 @@ pub mod mesh;
 pub mod metrics;
 pub mod primitives;
 pub mod ranking;
+pub mod sequence;
 pub mod smoothing;
 pub mod topology;
 
@@ -47,6 +48,7 @@ pub use metrics::{
     geodesic_distortion_per_vertex, pmd,
 };
 pub use ranking::{DEFAULT_SEEDS, distortion_ranking, distortion_ranking_pair, top_n};
+pub use sequence::Sequence;
 pub use smoothing::{
     DEFAULT_LAMBDA, GROUP_ITERATIONS, SmoothedCopy, laplacian_group, smooth, smooth_many,
 };
