@@ -241,6 +241,66 @@ def test_iep_transfers_geometrically_without_a_model(small_shape: Path, tmp_path
     assert "needs the model" in run.stderr and "no_model.pt" in run.stderr, run.stderr
 
 
+def test_iep_retarget_puts_a_motion_on_a_body_frame_by_frame(tmp_path: Path) -> None:
+    """`iep retarget` over a folder and over a DFAUST entry: one result a frame with the shape
+    source's faces, each the correspondence transfer of its frame; a first frame that is the
+    shape source itself returns it; the glTF file opens in trimesh with the first result; a
+    broken frame is named; --skip-existing finishes an interrupted run."""
+    import h5py
+    from iep_train.data.synth import write_motion
+
+    b = REPO / "assets" / "b.obj"
+    shape, faces = iep_geom.load_mesh(b)
+    motion = tmp_path / "motion"
+    frames = write_motion(motion, "kicks", 4)
+    frames[0].write_bytes(b.read_bytes())  # frame 0: the shape source in its own pose
+    poses = [iep_geom.load_mesh(f)[0] for f in frames]
+
+    out, glb = tmp_path / "out", tmp_path / "motion.glb"
+    run = iep("retarget", "--motion", str(motion), "--shape", str(b), "--out", str(out),
+              "--glb", str(glb), "--fps", "12")  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    results = sorted(out.glob("*.obj"))
+    assert [r.name for r in results] == [f.name for f in frames]
+    for path, pose in zip(results, poses, strict=True):
+        got, got_faces = iep_geom.load_mesh(path)
+        np.testing.assert_array_equal(got_faces, faces)
+        expected = iep_geom.correspondence_transfer(pose, shape, faces)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(iep_geom.load_mesh(results[0])[0], shape, rtol=0, atol=1e-4)
+    import trimesh
+
+    scene = trimesh.load(glb)
+    (mesh,) = scene.geometry.values()
+    np.testing.assert_allclose(mesh.vertices, iep_geom.load_mesh(results[0])[0], atol=1e-5)
+    assert len(mesh.faces) == len(faces)
+
+    # The same motion as a DFAUST entry (written by h5py, read by iep-geom).
+    h5 = tmp_path / "registrations_f.hdf5"
+    with h5py.File(h5, "w") as f:
+        f["faces"] = faces.astype(np.int64)
+        f["50000_kicks"] = np.stack(poses).transpose(1, 2, 0).astype(np.float32)
+    run = iep("retarget", "--motion", f"{h5}:50000_kicks", "--shape", str(b), "--out",
+              str(tmp_path / "from_h5"))  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    for k, path in enumerate(results):
+        from_h5, _ = iep_geom.load_mesh(tmp_path / "from_h5" / f"{k:04}.obj")
+        np.testing.assert_allclose(from_h5, iep_geom.load_mesh(path)[0], rtol=0, atol=1e-5)
+
+    # An interrupted run: one frame missing; --skip-existing makes only that one.
+    results[2].unlink()
+    run = iep("retarget", "--motion", str(motion), "--shape", str(b), "--out", str(out),
+              "--skip-existing")  # fmt: skip
+    assert run.returncode == 0 and "3 results exist already, 1 to go" in run.stderr, run.stderr
+    assert results[2].exists()
+
+    # A broken frame in the middle is named.
+    frames[2].write_text("v 0 0 0\nv 1 0 0\nf 1 2 3\n")
+    run = iep("retarget", "--motion", str(motion), "--shape", str(b), "--out", str(out))
+    assert run.returncode != 0
+    assert "frame 2 (002)" in run.stderr and "002.obj" in run.stderr, run.stderr
+
+
 def test_iep_info_json_is_the_models_metadata(fixtures: Path) -> None:
     run = iep("info", str(fixtures / "model.pt"), "--json")
     assert run.returncode == 0, run.stderr

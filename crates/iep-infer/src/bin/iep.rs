@@ -4,6 +4,7 @@
 //! iep info MODEL [--json]
 //! iep transfer --pose A.obj --shape B.obj --out C.obj [--method geometric|model|auto] [--model M]
 //! iep transfer --pose DIR --shape B.obj --out DIR
+//! iep retarget --motion DIR|FILE.hdf5:KEY --shape B.obj --out DIR [--glb motion.glb]
 //! iep interpolate --model M --from A --to B --shape S --steps N --out DIR
 //! iep swap --model M A B --out DIR
 //! ```
@@ -47,6 +48,22 @@ struct ModelArgs {
     device: Device,
 }
 
+/// How a pose is put on a body (`transfer` and `retarget`).
+#[derive(clap::Args)]
+struct HowArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// geometric: through vertex correspondence (the meshes must share faces; no model);
+    /// model: the learned model (any two meshes); auto: geometric where the faces are
+    /// shared, the model otherwise.
+    #[arg(long, value_enum, default_value_t = Method::Auto)]
+    method: Method,
+    /// Keep the model's raw result: by default it is refined by the geometric transfer onto
+    /// the shape source (its own edges, the result's pose).
+    #[arg(long)]
+    no_refine: bool,
+}
+
 /// How `transfer` puts a pose on a body.
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum Method {
@@ -70,16 +87,7 @@ enum Command {
     /// Put the pose of --pose on the body of --shape.
     Transfer {
         #[command(flatten)]
-        model: ModelArgs,
-        /// geometric: through vertex correspondence (the meshes must share faces; no model);
-        /// model: the learned model (any two meshes); auto: geometric where the faces are
-        /// shared, the model otherwise.
-        #[arg(long, value_enum, default_value_t = Method::Auto)]
-        method: Method,
-        /// Keep the model's raw result: by default it is refined by the geometric transfer onto
-        /// the shape source (its own edges, the result's pose).
-        #[arg(long)]
-        no_refine: bool,
+        how: HowArgs,
         /// The pose source, or a folder of pose sources.
         #[arg(long)]
         pose: PathBuf,
@@ -91,6 +99,33 @@ enum Command {
         out: PathBuf,
         /// With a folder of pose sources: leave results that already exist as they are (each
         /// was written whole, atomically), so that an interrupted run finishes the rest.
+        #[arg(long)]
+        skip_existing: bool,
+    },
+    /// Put a whole motion on the body of --shape: one mesh a frame, and optionally a glTF
+    /// file that plays it.
+    Retarget {
+        #[command(flatten)]
+        how: HowArgs,
+        /// The motion: a folder of meshes in name order, or FILE.hdf5:KEY (a DFAUST entry,
+        /// e.g. registrations_m.hdf5:50002_running_on_spot).
+        #[arg(long)]
+        motion: String,
+        /// The shape source.
+        #[arg(long)]
+        shape: PathBuf,
+        /// The folder for the frames (`{frame}.obj`).
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write the motion as one glTF 2.0 binary file (the frames as morph targets, with
+        /// an animation), e.g. out.glb.
+        #[arg(long, value_name = "FILE.glb")]
+        glb: Option<PathBuf>,
+        /// The glTF animation's frame rate.
+        #[arg(long, default_value_t = 30.0)]
+        fps: f32,
+        /// Leave frames that already exist as they are (each was written whole, atomically),
+        /// so that an interrupted run finishes the rest.
         #[arg(long)]
         skip_existing: bool,
     },
@@ -131,20 +166,27 @@ fn main() -> Result<()> {
             device,
         } => info(&Model::load(&model, device)?, json),
         Command::Transfer {
-            model,
-            method,
-            no_refine,
+            how,
             pose,
             shape,
             out,
             skip_existing,
-        } => transfer(
-            &model,
-            method,
-            !no_refine,
-            &pose,
+        } => transfer(&how, &pose, &shape, &out, skip_existing),
+        Command::Retarget {
+            how,
+            motion,
+            shape,
+            out,
+            glb,
+            fps,
+            skip_existing,
+        } => retarget(
+            &how,
+            &motion,
             &shape,
             &out,
+            glb.as_deref(),
+            fps,
             skip_existing,
         ),
         Command::Interpolate {
@@ -250,14 +292,14 @@ struct Transferer<'a> {
 }
 
 impl<'a> Transferer<'a> {
-    fn new(method: Method, refine: bool, shape: Mesh, model_args: &'a ModelArgs) -> Self {
+    fn new(how: &'a HowArgs, shape: Mesh) -> Self {
         Self {
-            method,
-            refine,
+            method: how.method,
+            refine: !how.no_refine,
             shape,
             geometric: None,
             refiner: None,
-            model_args,
+            model_args: &how.model,
             model: None,
         }
     }
@@ -320,16 +362,13 @@ fn factored<'c>(
 }
 
 fn transfer(
-    model_args: &ModelArgs,
-    method: Method,
-    refine: bool,
+    how: &HowArgs,
     pose: &Path,
     shape_path: &Path,
     out: &Path,
     skip_existing: bool,
 ) -> Result<()> {
-    let shape = read(shape_path, "shape source")?;
-    let mut transferer = Transferer::new(method, refine, shape, model_args);
+    let mut transferer = Transferer::new(how, read(shape_path, "shape source")?);
     if !pose.is_dir() {
         let result = transferer.transfer(&PoseSource::read(pose, "pose source")?, pose)?;
         return write(out, &result);
@@ -349,6 +388,40 @@ fn transfer(
     if poses.is_empty() {
         bail!("{}: no OBJ or PLY pose sources", pose.display());
     }
+    let jobs: Vec<Job> = poses
+        .iter()
+        .map(|path| Job {
+            name: path
+                .file_stem()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned(),
+            origin: path.clone(),
+        })
+        .collect();
+    transfer_each(&mut transferer, &jobs, out, skip_existing, |k| {
+        PoseSource::read(&poses[k], "pose source")
+    })?;
+    Ok(())
+}
+
+/// One result to make: its name (the output is `{name}.obj`) and the pose source's origin,
+/// for messages.
+struct Job {
+    name: String,
+    origin: PathBuf,
+}
+
+/// Transfers the pose `pose(k)` of each job onto the transferer's shape into
+/// `out/{name}.obj`, written atomically; with `skip_existing`, results already there are kept
+/// (and partial files a killed run left are removed first). Returns each job's output path.
+fn transfer_each(
+    transferer: &mut Transferer,
+    jobs: &[Job],
+    out: &Path,
+    skip_existing: bool,
+    pose: impl Fn(usize) -> Result<PoseSource>,
+) -> Result<Vec<PathBuf>> {
     let removed = iep_geom::fs::remove_partial_files(out)?;
     if removed > 0 {
         eprintln!(
@@ -356,34 +429,65 @@ fn transfer(
             out.display()
         );
     }
-    let result_path = |path: &Path| {
-        let name = path.file_stem().unwrap_or_default().to_string_lossy();
-        out.join(format!("{name}.obj"))
-    };
-    if skip_existing {
-        let before = poses.len();
-        poses.retain(|p| !result_path(p).exists());
-        if poses.len() < before {
-            eprintln!(
-                "{} results exist already, {} to go",
-                before - poses.len(),
-                poses.len()
-            );
-        }
-    }
-    let bar = progress(poses.len());
-    for path in &poses {
-        bar.set_message(
-            path.file_name()
-                .unwrap_or_default()
-                .to_string_lossy()
-                .into_owned(),
+    let paths: Vec<PathBuf> = jobs
+        .iter()
+        .map(|j| out.join(format!("{}.obj", j.name)))
+        .collect();
+    let todo: Vec<usize> = (0..jobs.len())
+        .filter(|&k| !(skip_existing && paths[k].exists()))
+        .collect();
+    if todo.len() < jobs.len() {
+        eprintln!(
+            "{} results exist already, {} to go",
+            jobs.len() - todo.len(),
+            todo.len()
         );
-        let result = transferer.transfer(&PoseSource::read(path, "pose source")?, path)?;
-        write(&result_path(path), &result)?;
+    }
+    let bar = progress(todo.len());
+    for k in todo {
+        bar.set_message(jobs[k].name.clone());
+        let result = transferer.transfer(&pose(k)?, &jobs[k].origin)?;
+        write(&paths[k], &result)?;
         bar.inc(1);
     }
-    bar.finish_with_message(format!("{} meshes in {}", poses.len(), out.display()));
+    bar.finish_with_message(format!("{} meshes in {}", jobs.len(), out.display()));
+    Ok(paths)
+}
+
+fn retarget(
+    how: &HowArgs,
+    motion: &str,
+    shape_path: &Path,
+    out: &Path,
+    glb: Option<&Path>,
+    fps: f32,
+    skip_existing: bool,
+) -> Result<()> {
+    let motion = iep_geom::Sequence::open(motion).context("reading the motion")?;
+    let mut transferer = Transferer::new(how, read(shape_path, "shape source")?);
+    let jobs: Vec<Job> = motion
+        .names()
+        .iter()
+        .map(|name| Job {
+            name: name.clone(),
+            origin: PathBuf::from(format!("{}, frame {name}", motion.source())),
+        })
+        .collect();
+    let paths = transfer_each(&mut transferer, &jobs, out, skip_existing, |k| {
+        Ok(PoseSource::Mesh(motion.frames()[k].clone()))
+    })?;
+    if let Some(glb) = glb {
+        let frames = paths
+            .iter()
+            .map(|p| read(p, "retargeted frame"))
+            .collect::<Result<Vec<_>>>()?;
+        iep_geom::io::write_motion_glb(glb, &frames, motion.names(), fps)?;
+        eprintln!(
+            "{}: {} frames at {fps} a second",
+            glb.display(),
+            frames.len()
+        );
+    }
     Ok(())
 }
 

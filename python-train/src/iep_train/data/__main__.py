@@ -1,6 +1,6 @@
 """``python -m iep_train.data``: generate the synthetic set, write it in a public dataset's
-layout, pack a split into one ``.npz``, rebuild a topology's mapping file, or write the bundled
-sample meshes."""
+layout, pack a split into one ``.npz``, rebuild a topology's mapping file, write the bundled
+sample meshes, or write a sample motion."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ from pathlib import Path
 from iep_train.data.bodies import TOPOLOGIES, SubjectRanges, build_topology, save_topology
 from iep_train.data.layout_writers import LAYOUTS, write_layout
 from iep_train.data.loaders import SyntheticBodies, pack
-from iep_train.data.synth import KINDS, SynthConfig, generate, write_samples
+from iep_train.data.poses import SEQUENCES
+from iep_train.data.synth import KINDS, SynthConfig, generate, write_motion, write_samples
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -69,6 +70,12 @@ def main(argv: list[str] | None = None) -> None:
     samples = commands.add_parser("samples", help="write the viewer's a.obj and b.obj")
     samples.add_argument("--out", type=Path, default=Path("assets"))
     samples.add_argument("--kind", choices=sorted(KINDS), default="body")
+    motion = commands.add_parser(
+        "motion", help="write a sample motion (a folder of frames) on the 6,890 topology"
+    )
+    motion.add_argument("--sequence", choices=sorted(SEQUENCES), default="kicks")
+    motion.add_argument("--frames", type=int, default=24)
+    motion.add_argument("--out", type=Path, default=Path("runs/motion"))
     args = parser.parse_args(argv)
 
     start = time.perf_counter()
@@ -109,6 +116,12 @@ def main(argv: list[str] | None = None) -> None:
         dataset = SyntheticBodies(args.data, args.split)
         path = pack(dataset, args.out)
         print(f"{path}: {len(dataset)} meshes, {path.stat().st_size / 1e6:.1f} MB")
+    elif args.command == "motion":
+        if args.frames < 1:
+            raise SystemExit(f"error: --frames must be at least 1, got {args.frames}")
+        paths = write_motion(args.out, args.sequence, args.frames)
+        seconds = time.perf_counter() - start
+        print(f"{args.out}: {len(paths)} frames of {args.sequence} ({seconds:.1f} s)")
     elif args.command == "topology":
         path = save_topology(build_topology(args.name))
         print(f"{path} ({time.perf_counter() - start:.1f} s)")

@@ -38,7 +38,7 @@ from iep_train.data.bodies import (
 )
 from iep_train.data.hands import named_hand_poses, place_hands, random_hand_pose
 from iep_train.data.loaders import check_mesh
-from iep_train.data.poses import POSES, Pose, random_pose
+from iep_train.data.poses import POSES, Pose, random_pose, sequence
 from iep_train.data.preview import render_grid
 
 FORMAT = 1
@@ -204,4 +204,20 @@ def write_samples(out: Path, kind: str = "body") -> list[Path]:
         v = KINDS[kind].place(mapped, topo)[0].astype(np.float32)
         iep_geom.save_mesh(Path(out) / file, v, topo.faces)
         paths.append(Path(out) / file)
+    return paths
+
+
+def write_motion(out: Path, name: str = "kicks", frames: int = 24) -> list[Path]:
+    """A sample motion on the 6,890-vertex topology: the viewer's pose source subject (``a.obj``'s)
+    through ``frames`` frames of :data:`~iep_train.data.poses.SEQUENCES` ``[name]`` (key poses
+    interpolated per bone, posed by anny), as ``{frame:03}.obj`` in ``out``; frame 0 is the
+    sequence's first key pose."""
+    topo = topology("6890")
+    _, subject, _ = SAMPLES["body"][0]
+    mapped = topo.map(pose_bodies(subject, sequence(name, frames)))
+    placed = KINDS["body"].place(mapped, topo).astype(np.float32)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    paths = [Path(out) / f"{k:03}.obj" for k in range(frames)]
+    for path, v in zip(paths, placed, strict=True):
+        iep_geom.save_mesh(path, v, topo.faces)
     return paths
