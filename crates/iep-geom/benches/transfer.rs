@@ -1,12 +1,13 @@
 //! The pose transfer through vertex correspondence on the bundled 6,890-vertex bodies
 //! (`assets/a.obj` in its pose onto `assets/b.obj`): one transfer with the shape source's
 //! factorisation reused ([`ShapeTransfer::transfer`]) and with it included
-//! ([`correspondence_transfer`]), and its parts, on one thread and on all of them.
+//! ([`correspondence_transfer`]), and its parts, on one thread and on all of them; and a
+//! motion retargeted frame by frame on one thread (frames a second, criterion's throughput).
 //!
 //! `cargo bench -p iep-geom --bench transfer`; `python-train/benchmarks/transfer_vs_peers.py`
 //! times the same transfer through the binding beside numpy/scipy and libigl in one run.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use iep_geom::{Mesh, ShapeTransfer, TransferOptions, correspondence_transfer, load_mesh};
 
 fn asset(name: &str) -> Mesh {
@@ -46,5 +47,34 @@ fn transfer(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, transfer);
+/// Frames of a motion put on b one after the other, as `iep retarget` and the viewer do: b's
+/// factorisation once, then each frame's rotations and solve.
+fn retarget(c: &mut Criterion) {
+    let (pose, shape) = (asset("a.obj"), asset("b.obj"));
+    let options = TransferOptions::default();
+    // A motion of a's body from b's pose to a's (a's rotations blended in).
+    let onto_a = ShapeTransfer::new(&pose, options).unwrap();
+    let frames: Vec<Mesh> = (0..8)
+        .map(|k| onto_a.transfer_blend(&shape, f64::from(k) / 7.0).unwrap())
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a thread pool");
+    let onto_b = ShapeTransfer::new(&shape, options).unwrap();
+    let mut group = c.benchmark_group("retarget_6890/1_thread");
+    group.throughput(Throughput::Elements(frames.len() as u64));
+    group.bench_function("frames, factorisation reused", |b| {
+        b.iter(|| {
+            pool.install(|| {
+                for frame in &frames {
+                    drop(onto_b.transfer(frame).unwrap());
+                }
+            });
+        });
+    });
+    group.finish();
+}
+
+criterion_group!(benches, transfer, retarget);
 criterion_main!(benches);
