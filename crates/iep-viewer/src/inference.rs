@@ -14,12 +14,20 @@ use iep_infer::{Device, Metadata, Model, PoseCode};
 
 /// The geometric side of one pair, each part computed the first time it is needed: b's system
 /// factored for the geometric method and a's rotations (a and b must share faces), and b's
-/// system factored for refining the model's results (any pair: a result has b's faces).
+/// system factored for refining the model's results (any pair: a result has b's faces). b's
+/// factorisations are shared by every pose put on b ([`Geometric::with_pose`]: the frames of
+/// a motion).
 pub struct Geometric {
     pose: Arc<Mesh>,
     shape: Arc<Mesh>,
-    transfer: OnceLock<Result<ShapeTransfer, String>>,
+    factored: Arc<Factored>,
     rotations: OnceLock<Result<Vec<DMat3>, String>>,
+}
+
+/// b's factored systems: for the geometric method and for refining.
+#[derive(Default)]
+struct Factored {
+    transfer: OnceLock<Result<ShapeTransfer, String>>,
     refiner: OnceLock<Result<ShapeTransfer, String>>,
 }
 
@@ -29,16 +37,29 @@ impl Geometric {
         Geometric {
             pose,
             shape,
-            transfer: OnceLock::new(),
+            factored: Arc::default(),
             rotations: OnceLock::new(),
-            refiner: OnceLock::new(),
+        }
+    }
+
+    /// Another pose source on the same b, keeping b's factorisations.
+    pub fn with_pose(&self, pose: Arc<Mesh>) -> Geometric {
+        Geometric {
+            pose,
+            shape: self.shape.clone(),
+            factored: self.factored.clone(),
+            rotations: OnceLock::new(),
         }
     }
 
     /// The shape source with its rotations blended from none (0) to the pose source's (1);
     /// outside [0, 1] extrapolates. An error when a and b do not share faces.
     pub fn blend(&self, blend: f32) -> Result<Mesh, String> {
-        let transfer = factored(&self.transfer, &self.shape, TransferOptions::default())?;
+        let transfer = factored(
+            &self.factored.transfer,
+            &self.shape,
+            TransferOptions::default(),
+        )?;
         let rotations = self
             .rotations
             .get_or_init(|| transfer.rotations(&self.pose).map_err(|e| e.to_string()))
@@ -53,7 +74,7 @@ impl Geometric {
     /// turned as the result's one-rings are turned from b's, so that b's body is restored and
     /// the result's pose kept.
     pub fn refine(&self, result: &Mesh) -> Result<Mesh, String> {
-        factored(&self.refiner, &self.shape, TransferOptions::REFINE)?
+        factored(&self.factored.refiner, &self.shape, TransferOptions::REFINE)?
             .transfer(result)
             .map_err(|e| e.to_string())
     }
@@ -149,10 +170,21 @@ pub enum Job {
         /// b.
         shape: Arc<Mesh>,
     },
+    /// Another frame of a motion as a, on the same b (b's factorisations are kept): encode it.
+    Frame {
+        /// The pair's generation (a frame for an older pair is skipped).
+        generation: u64,
+        /// The frame's index, echoed in the replies.
+        frame: usize,
+        /// The frame.
+        pose: Arc<Mesh>,
+    },
     /// A result for the current pair.
     Result {
         /// The pair it was asked for (stale pairs are skipped).
         generation: u64,
+        /// The frame of a it was asked for (0 without a motion; another frame's is skipped).
+        frame: usize,
         /// Echoed in the reply.
         id: u64,
         /// How to compute it.
@@ -164,10 +196,12 @@ pub enum Job {
 pub enum Reply {
     /// A model loaded (its metadata and path) or why it did not.
     Model(Result<(Metadata, PathBuf), String>),
-    /// The codes of pair `generation`.
+    /// The codes of pair `generation` at `frame`.
     Codes {
         /// As in the request.
         generation: u64,
+        /// As in the request (0 without a motion).
+        frame: usize,
         /// The codes, or why not.
         codes: Result<Codes, String>,
     },
@@ -175,6 +209,8 @@ pub enum Reply {
     Result {
         /// As in the request.
         generation: u64,
+        /// As in the request.
+        frame: usize,
         /// As in the request.
         id: u64,
         /// The re-posed b, or why not.
@@ -234,7 +270,8 @@ impl Drop for Worker {
 struct Pending {
     model: Option<PathBuf>,
     pair: Option<(u64, Arc<Mesh>, Arc<Mesh>)>,
-    result: Option<(u64, u64, Request)>,
+    frame: Option<(u64, usize, Arc<Mesh>)>,
+    result: Option<(u64, usize, u64, Request)>,
 }
 
 impl Pending {
@@ -245,12 +282,21 @@ impl Pending {
                 generation,
                 pose,
                 shape,
-            } => self.pair = Some((generation, pose, shape)),
+            } => {
+                self.pair = Some((generation, pose, shape));
+                self.frame = None; // the new pair starts at its own a
+            }
+            Job::Frame {
+                generation,
+                frame,
+                pose,
+            } => self.frame = Some((generation, frame, pose)),
             Job::Result {
                 generation,
+                frame,
                 id,
                 request,
-            } => self.result = Some((generation, id, request)),
+            } => self.result = Some((generation, frame, id, request)),
         }
     }
 }
@@ -258,6 +304,8 @@ impl Pending {
 /// The worker's pair: its generation, a, b, and its geometric side once asked for.
 struct Pair {
     generation: u64,
+    /// The frame of the motion a is (0 without one).
+    frame: usize,
     pose: Arc<Mesh>,
     shape: Arc<Mesh>,
     geometric: Geometric,
@@ -294,7 +342,7 @@ fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl
                 Err(TryRecvError::Disconnected) => return,
             }
         }
-        let reencode = pending.model.is_some() || pending.pair.is_some();
+        let mut reencode = pending.model.is_some() || pending.pair.is_some();
         let send = |reply| {
             let _ = outbox.send(reply);
             notify();
@@ -311,25 +359,37 @@ fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl
         if let Some((generation, pose, shape)) = pending.pair {
             pair = Some(Pair {
                 generation,
+                frame: 0,
                 geometric: Geometric::new(pose.clone(), shape.clone()),
                 pose,
                 shape,
             });
         }
-        let Some(pair) = &pair else { continue };
+        let Some(pair) = &mut pair else { continue };
+        if let Some((generation, frame, pose)) = pending.frame
+            && generation == pair.generation
+        {
+            pair.geometric = pair.geometric.with_pose(pose.clone());
+            pair.pose = pose;
+            pair.frame = frame;
+            reencode = true;
+        }
         if let (Some(t), true) = (&transfer, reencode) {
             send(Reply::Codes {
                 generation: pair.generation,
+                frame: pair.frame,
                 codes: t.encode(&pair.pose, &pair.shape),
             });
         }
-        if let Some((g, id, request)) = pending.result
+        if let Some((g, frame, id, request)) = pending.result
             && g == pair.generation
+            && frame == pair.frame
         {
             let start = Instant::now();
             let result = pair.result(transfer.as_ref(), &request).map(Arc::new);
             send(Reply::Result {
                 generation: g,
+                frame,
                 id,
                 result,
                 elapsed: start.elapsed(),

@@ -23,6 +23,10 @@ struct Cli {
     pose: Option<PathBuf>,
     /// The shape source (OBJ or PLY); default: the bundled assets/b.obj.
     shape: Option<PathBuf>,
+    /// Play a motion as the pose source: a folder of OBJ/PLY frames in name order, or
+    /// FILE.hdf5:KEY (a DFAUST entry); `python -m iep_train.data motion` writes a sample.
+    #[arg(long, value_name = "DIR|FILE.hdf5:KEY", conflicts_with = "screenshot")]
+    motion: Option<String>,
     /// The TorchScript model; default: the bundled assets/model.pt when it exists.
     #[arg(long)]
     model: Option<PathBuf>,
@@ -140,8 +144,18 @@ fn asset(name: &str) -> PathBuf {
 fn main() -> Result<()> {
     iep_infer::keep_freed_memory();
     let cli = Cli::parse();
-    let pose = cli.pose.clone().unwrap_or_else(|| asset("a.obj"));
-    let shape = cli.shape.clone().unwrap_or_else(|| asset("b.obj"));
+    // With --motion the one mesh named is the shape source.
+    let (pose, shape) = match (&cli.motion, &cli.pose, &cli.shape) {
+        (Some(_), Some(_), Some(_)) => {
+            bail!("with --motion, name only the shape source (the motion is the pose source)")
+        }
+        (Some(_), one, None) => (asset("a.obj"), one.clone()),
+        (_, pose, shape) => (
+            pose.clone().unwrap_or_else(|| asset("a.obj")),
+            shape.clone(),
+        ),
+    };
+    let shape = shape.unwrap_or_else(|| asset("b.obj"));
     let model = match (&cli.model, cli.no_model) {
         (Some(m), _) => Some(m.clone()),
         (None, true) => None,
@@ -158,6 +172,7 @@ fn main() -> Result<()> {
     }
     let options = Options {
         pose,
+        motion: cli.motion.clone(),
         shape,
         model,
         method: cli.method,

@@ -28,6 +28,7 @@ const PATIENCE: Duration = Duration::from_secs(300);
 fn viewer(pose: &Path, shape: &Path, model: Option<PathBuf>) -> Harness<'static, ViewerApp> {
     let options = Options {
         pose: pose.to_path_buf(),
+        motion: None,
         shape: shape.to_path_buf(),
         model,
         method: None,
@@ -272,5 +273,115 @@ fn a_mesh_of_another_vertex_count_dropped_on_the_shape_view_is_transferred_by_th
     assert!(
         changed > 0.01,
         "{changed} of the result view's pixels changed"
+    );
+}
+
+/// A motion of a's body from b's pose to a's in `frames` frames, written as `000.obj`, … to a
+/// new folder.
+fn motion_folder(frames: usize) -> (tempfile::TempDir, Vec<Mesh>) {
+    let a = iep_geom::load_mesh(asset("a.obj")).unwrap();
+    let b = iep_geom::load_mesh(asset("b.obj")).unwrap();
+    let onto_a = iep_geom::ShapeTransfer::new(&a, iep_geom::TransferOptions::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let meshes: Vec<Mesh> = (0..frames)
+        .map(|k| {
+            onto_a
+                .transfer_blend(&b, k as f64 / (frames - 1) as f64)
+                .unwrap()
+        })
+        .collect();
+    for (k, mesh) in meshes.iter().enumerate() {
+        iep_geom::save_mesh(dir.path().join(format!("{k:03}.obj")), mesh).unwrap();
+    }
+    (dir, meshes)
+}
+
+#[test]
+fn a_dropped_folder_plays_as_a_motion_and_pause_stops_it() {
+    let (dir, frames) = motion_folder(4);
+    let mut h = viewer(&asset("a.obj"), &asset("b.obj"), None);
+    settle(&mut h);
+    let at = inside_view(&h, Role::Pose);
+    drop_file(&mut h, dir.path(), at);
+    let state = h.state().motion().expect("the folder opened as a motion");
+    assert_eq!((state.frame, state.frames, state.playing), (0, 4, false));
+    assert!(
+        h.state()
+            .scene()
+            .pose
+            .path
+            .to_string_lossy()
+            .ends_with("[000]")
+    );
+    settle(&mut h);
+
+    h.get_by_label("play").click();
+    h.run_steps(2);
+    assert!(h.state().motion().unwrap().playing);
+    wait_for(&mut h, "a later frame", |app| {
+        app.motion().unwrap().frame >= 2
+    });
+    h.get_by_label("pause").click();
+    h.run_steps(2);
+    let paused = h.state().motion().unwrap();
+    assert!(!paused.playing);
+    for _ in 0..20 {
+        std::thread::sleep(Duration::from_millis(20));
+        h.step();
+    }
+    assert_eq!(
+        h.state().motion().unwrap().frame,
+        paused.frame,
+        "paused frames stay"
+    );
+
+    // The result on screen is the frame's transfer onto b.
+    settle(&mut h);
+    wait_for(&mut h, "the paused frame's result", |app| {
+        app.motion().unwrap().cached > 0 && app.requests().1 == 0
+    });
+    let b = iep_geom::load_mesh(asset("b.obj")).unwrap();
+    let expected = iep_geom::correspondence_transfer(
+        &frames[paused.frame],
+        &b,
+        &iep_geom::TransferOptions::default(),
+    )
+    .unwrap();
+    let shown = h.state().scene().result.clone().unwrap();
+    assert!(max_distance(&shown, &expected) < 1e-4);
+}
+
+#[test]
+fn the_frame_slider_shows_a_frame_and_cached_frames_come_back_at_once() {
+    let (dir, _) = motion_folder(3);
+    let mut h = viewer(&asset("a.obj"), &asset("b.obj"), None);
+    settle(&mut h);
+    let at = inside_view(&h, Role::Pose);
+    drop_file(&mut h, dir.path(), at);
+    settle(&mut h);
+    let first = h.state().scene().result.clone().unwrap();
+
+    drag_slider(&mut h, "frame", 0.0, 1.0);
+    assert_eq!(h.state().motion().unwrap().frame, 2);
+    settle(&mut h);
+    wait_for(&mut h, "frame 2's result", |app| {
+        app.motion().unwrap().cached >= 2
+    });
+    let last = h.state().scene().result.clone().unwrap();
+    assert!(
+        max_distance(&first, &last) > 0.05,
+        "another frame, another result"
+    );
+
+    // Back to frame 0: its result is cached, so it shows in the same frame, unasked.
+    let (sent, _) = h.state().requests();
+    drag_slider(&mut h, "frame", 1.0, 0.0);
+    assert_eq!(h.state().motion().unwrap().frame, 0);
+    let shown = h.state().scene().result.clone().unwrap();
+    assert!(std::sync::Arc::ptr_eq(&shown, &first));
+    assert_eq!(
+        h.state().requests().0,
+        sent,
+        "no request for a cached frame"
     );
 }

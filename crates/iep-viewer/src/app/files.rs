@@ -17,7 +17,10 @@ impl ViewerApp {
         match Loaded::read(path) {
             Ok(loaded) => {
                 match role {
-                    Role::Pose => self.scene.pose = loaded,
+                    Role::Pose => {
+                        self.scene.pose = loaded;
+                        self.motion = None;
+                    }
                     _ => self.scene.shape = loaded,
                 }
                 self.fit();
@@ -86,9 +89,15 @@ impl ViewerApp {
         }
         // Opening happens after this frame's panel was drawn: draw again to show what came of it.
         ctx.request_repaint();
-        let (models, meshes): (Vec<PathBuf>, Vec<PathBuf>) = files
+        let (folders, files): (Vec<PathBuf>, Vec<PathBuf>) = files
             .iter()
             .map(|f| f.path().to_path_buf())
+            .partition(|p| p.is_dir());
+        if let Some(folder) = folders.last() {
+            self.open_motion(&folder.to_string_lossy()); // a folder of frames: a motion as a
+        }
+        let (models, meshes): (Vec<PathBuf>, Vec<PathBuf>) = files
+            .into_iter()
             .partition(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("pt")));
         if let Some(model) = models.last() {
             self.open_model(model);

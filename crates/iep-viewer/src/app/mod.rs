@@ -21,11 +21,13 @@ use crate::scene::{ColourMap, Colouring, Controls, Loaded, Method, Scene};
 use crate::views::Views;
 use capture::Measure;
 use files::Purpose;
+use motion::Motion;
 use requests::{Requests, Timings};
 use soak::Soak;
 
 mod capture;
 mod files;
+mod motion;
 mod panel;
 mod requests;
 mod soak;
@@ -38,6 +40,8 @@ const VIEW_ASPECT: f32 = 0.47;
 pub struct Options {
     /// The pose source a.
     pub pose: PathBuf,
+    /// A motion to play as a instead (a folder of frames, or `FILE.hdf5:KEY`).
+    pub motion: Option<String>,
     /// The shape source b.
     pub shape: PathBuf,
     /// The model, if any.
@@ -54,6 +58,19 @@ pub struct Options {
     /// Move the blend slider every frame for this long once the result is shown, report the
     /// requests and memory, then close (`--soak`).
     pub soak: Option<Duration>,
+}
+
+/// Where a motion played as a stands (see [`ViewerApp::motion`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MotionState {
+    /// The frame on screen, from 0.
+    pub frame: usize,
+    /// How many frames the motion has.
+    pub frames: usize,
+    /// Whether the timeline plays.
+    pub playing: bool,
+    /// Frames whose result is cached.
+    pub cached: usize,
 }
 
 /// The model's state.
@@ -115,6 +132,8 @@ pub struct ViewerApp {
     screenshot_requested: bool,
     measure: Measure,
     soak: Option<Soak>,
+    /// The motion played as a, if one was opened.
+    motion: Option<Motion>,
 }
 
 impl ViewerApp {
@@ -185,8 +204,17 @@ impl ViewerApp {
             screenshot_requested: false,
             measure: Measure::default(),
             soak: options.soak.map(Soak::new),
+            motion: None,
         };
-        app.new_pair();
+        match &options.motion {
+            Some(spec) => {
+                app.open_motion(spec);
+                if let Some(e) = app.status.error.take() {
+                    return Err(e);
+                }
+            }
+            None => app.new_pair(),
+        }
         Ok(app)
     }
 
@@ -220,6 +248,17 @@ impl ViewerApp {
         }
     }
 
+    /// The motion played as a, if any: the frame on screen, the frame count, whether it
+    /// plays, and how many frames' results are cached.
+    pub fn motion(&self) -> Option<MotionState> {
+        self.motion.as_ref().map(|m| MotionState {
+            frame: m.frame,
+            frames: m.sequence.len(),
+            playing: m.playing,
+            cached: m.cache.len(),
+        })
+    }
+
     /// Result requests sent so far, and how many of them are still unanswered (a request is
     /// answered when its result, or a newer one, is on screen).
     pub fn requests(&self) -> (u64, usize) {
@@ -234,6 +273,7 @@ impl ViewerApp {
         self.requests.generation += 1;
         // Requests for the old pair will not be answered (the worker drops them).
         self.requests.sent.clear();
+        self.forget_frames();
         self.codes = None;
         self.scene.result = None;
         self.colourings = PerRole::default();
@@ -250,6 +290,13 @@ impl ViewerApp {
             pose: self.scene.pose.mesh.clone(),
             shape: self.scene.shape.mesh.clone(),
         });
+        if self.frame() != 0 {
+            self.worker.send(Job::Frame {
+                generation: self.requests.generation,
+                frame: self.frame(),
+                pose: self.scene.pose.mesh.clone(),
+            });
+        }
         self.request_result();
     }
 
@@ -257,6 +304,7 @@ impl ViewerApp {
     fn choose_method(&mut self, method: Method) {
         self.preferred = Some(method);
         self.method = method;
+        self.forget_frames();
         self.scene.result = None;
         self.colourings[Role::Result] = None;
         self.request_result();
@@ -384,6 +432,7 @@ impl eframe::App for ViewerApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.handle_replies();
+        self.play(&ctx);
         self.handle_dialog();
         let actions = egui::Panel::left("controls")
             .default_size(300.0)

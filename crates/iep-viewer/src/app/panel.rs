@@ -70,6 +70,8 @@ pub(super) enum Action {
     ExportResult,
     /// Write the views to the screenshot path.
     SaveScreenshot,
+    /// Show this frame of the motion as a.
+    ShowFrame(usize),
 }
 
 impl ViewerApp {
@@ -86,6 +88,9 @@ impl ViewerApp {
                 self.status.error = None;
             }
             ui.separator();
+        }
+        if let Some(frame) = self.timeline_ui(ui) {
+            actions.push(Action::ShowFrame(frame));
         }
         ui.heading("Model");
         match &self.model {
@@ -257,9 +262,14 @@ impl ViewerApp {
     pub(super) fn apply(&mut self, actions: Vec<Action>) {
         for action in actions {
             match action {
-                Action::Transfer => self.request_result(),
+                Action::Transfer => {
+                    self.forget_frames();
+                    self.request_result();
+                }
+                Action::ShowFrame(frame) => self.show_frame(frame),
                 Action::ChooseMethod(method) => self.choose_method(method),
                 Action::Swap => {
+                    self.motion = None; // a frame becomes b: the motion ends
                     self.scene.swap();
                     self.new_pair();
                 }

@@ -55,6 +55,7 @@ impl ViewerApp {
             .push((self.requests.next_id, Instant::now()));
         self.worker.send(Job::Result {
             generation: self.requests.generation,
+            frame: self.frame(),
             id: self.requests.next_id,
             request,
         });
@@ -77,19 +78,27 @@ impl ViewerApp {
                     }
                     self.status.error = Some(e);
                 }
-                Reply::Codes { generation, codes } if generation == self.requests.generation => {
-                    match codes {
-                        Ok(codes) => {
-                            self.codes = Some(codes);
-                            if self.method == Method::Model {
-                                self.request_result();
-                            }
+                Reply::Codes {
+                    generation,
+                    frame,
+                    codes,
+                } if generation == self.requests.generation && frame == self.frame() => match codes
+                {
+                    Ok(codes) => {
+                        self.codes = Some(codes);
+                        let cached = self
+                            .motion
+                            .as_ref()
+                            .is_some_and(|m| m.cache.contains_key(&m.frame));
+                        if self.method == Method::Model && !cached {
+                            self.request_result();
                         }
-                        Err(e) => self.status.error = Some(e),
                     }
-                }
+                    Err(e) => self.status.error = Some(e),
+                },
                 Reply::Result {
                     generation,
+                    frame,
                     id,
                     result,
                     elapsed,
@@ -106,7 +115,12 @@ impl ViewerApp {
                             if let Some((_, at)) = sent {
                                 self.timings.latency = Some(at.elapsed());
                             }
-                            self.set_result(mesh);
+                            if let Some(motion) = &mut self.motion {
+                                motion.cache.insert(frame, mesh.clone());
+                            }
+                            if frame == self.frame() {
+                                self.set_result(mesh);
+                            }
                         }
                         Err(e) => self.status.error = Some(e),
                     }
