@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Soaks the viewer: the window under Xvfb (software Vulkan), the blend slider moved every frame
 # for SECONDS (default 120) on the bundled a and b, with the bundled model (the geometric method,
-# a and b sharing faces) and then with the model's method; each run prints its requests and
+# a and b sharing faces), then with the model's method, then playing a sample motion as a
+# (`python -m iep_train.data motion`, 24 frames); each run prints its requests, frame time and
 # its resident memory at start and end, and this script fails where a request is left
 # unanswered or memory grew by more than MAX_GROWTH_MIB (default 64).
 #   scripts/soak.sh 120
@@ -13,9 +14,14 @@ cargo build --release -p iep-viewer
 runtime=$(mktemp -d)
 trap 'rm -rf "$runtime"' EXIT
 status=0
-for method in geometric model; do
+.venv/bin/python -m iep_train.data motion --out "$runtime/motion" >/dev/null 2>&1
+for method in geometric model motion; do
+    case $method in
+        motion) args=(--motion "$runtime/motion" assets/b.obj) ;;
+        *) args=(--method "$method") ;;
+    esac
     report=$(XDG_RUNTIME_DIR=$runtime xvfb-run -a -s "-screen 0 1600x900x24" \
-        target/release/iep-viewer --method "$method" --soak "$seconds" | grep '^soak: ')
+        target/release/iep-viewer "${args[@]}" --soak "$seconds" | grep '^soak: ')
     echo "$method: $report"
     # soak: S s, F frames, N requests, U unanswered, rss A -> B MiB, ...
     read -r unanswered start end < <(echo "$report" |

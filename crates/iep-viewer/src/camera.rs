@@ -73,6 +73,37 @@ impl OrbitCamera {
         self.target += (-dx * right + dy * up) * per_pixel;
     }
 
+    /// Looks from the front (along +Y), the side (along −X) or the top (down −Z), keeping the
+    /// target and the distance.
+    pub fn look_from(&mut self, preset: Preset) {
+        (self.yaw, self.pitch) = match preset {
+            Preset::Front => (0.0, 5f32.to_radians()),
+            Preset::Side => (std::f32::consts::FRAC_PI_2, 5f32.to_radians()),
+            Preset::Top => (0.0, MAX_PITCH),
+        };
+    }
+
+    /// The vertex of `points` under `at` (normalised device coordinates, −1..1 with y up) in a
+    /// view of this aspect ratio: of the vertices within `radius` (in the same units) of it,
+    /// the nearest to the eye; none if no vertex is that close.
+    pub fn pick(&self, aspect: f32, points: &[Vec3], at: glam::Vec2, radius: f32) -> Option<usize> {
+        let m = self.view_projection(aspect);
+        points
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| {
+                let clip = m * p.extend(1.0);
+                (clip.w > 0.0).then(|| (i, clip.truncate() / clip.w))
+            })
+            .filter(|(_, ndc)| {
+                // Distances in the view's own units: x scaled by the aspect ratio.
+                let d = (ndc.truncate() - at) * glam::Vec2::new(aspect, 1.0);
+                d.length() <= radius && (0.0..=1.0).contains(&ndc.z)
+            })
+            .min_by(|a, b| a.1.z.total_cmp(&b.1.z))
+            .map(|(i, _)| i)
+    }
+
     /// World to clip space (WebGPU depth 0..1) for a view of this aspect ratio.
     pub fn view_projection(&self, aspect: f32) -> Mat4 {
         let near = self.distance * 0.01;
@@ -83,9 +114,69 @@ impl OrbitCamera {
     }
 }
 
+/// The camera presets of [`OrbitCamera::look_from`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Preset {
+    /// Along +Y.
+    Front,
+    /// Along −X.
+    Side,
+    /// Down −Z.
+    Top,
+}
+
+impl Preset {
+    /// Every preset, in the panel's order.
+    pub const ALL: [Preset; 3] = [Preset::Front, Preset::Side, Preset::Top];
+
+    /// The button's word.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Front => "front",
+            Preset::Side => "side",
+            Preset::Top => "top",
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn picking_finds_the_vertex_under_the_point_nearest_the_eye() {
+        // Two points on the line of sight through the centre, one behind the other, and one
+        // off to the side.
+        let camera = OrbitCamera::fit(Vec3::splat(-1.0), Vec3::splat(1.0), 1.0);
+        let towards_eye = (camera.eye() - camera.target).normalize();
+        let points = [
+            camera.target - 0.5 * towards_eye,
+            camera.target + 0.5 * towards_eye,
+            camera.target + Vec3::X,
+        ];
+        assert_eq!(camera.pick(1.0, &points, glam::Vec2::ZERO, 0.05), Some(1));
+        assert_eq!(
+            camera.pick(1.0, &points, glam::Vec2::new(0.9, 0.9), 0.05),
+            None
+        );
+        let side = camera.view_projection(1.0) * points[2].extend(1.0);
+        let side = (side.truncate() / side.w).truncate();
+        assert_eq!(camera.pick(1.0, &points, side, 0.05), Some(2));
+    }
+
+    #[test]
+    fn presets_look_along_their_axes() {
+        let mut camera = OrbitCamera::fit(Vec3::ZERO, Vec3::ONE, 1.0);
+        for (preset, axis) in [
+            (Preset::Front, Vec3::Y),
+            (Preset::Side, -Vec3::X),
+            (Preset::Top, -Vec3::Z),
+        ] {
+            camera.look_from(preset);
+            let forward = (camera.target - camera.eye()).normalize();
+            assert!(forward.dot(axis) > 0.99, "{preset:?}: {forward}");
+        }
+    }
 
     #[test]
     fn the_fitted_box_is_inside_the_frustum() {

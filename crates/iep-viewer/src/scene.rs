@@ -63,6 +63,9 @@ pub struct Colouring {
     pub colours: Vec<[f32; 3]>,
     /// What the colours mean (none for plain).
     pub legend: Option<Legend>,
+    /// The value behind each vertex's colour, where the map has one (named by the legend's
+    /// title): what picking a vertex shows.
+    pub values: Option<Vec<f32>>,
     /// Why the map could not be shown here, if it could not.
     pub note: Option<String>,
 }
@@ -72,6 +75,7 @@ impl Colouring {
         Colouring {
             colours: vec![colormap::PLAIN; n],
             legend: None,
+            values: None,
             note,
         }
     }
@@ -258,27 +262,36 @@ impl Scene {
                     .zip(shape.positions())
                     .map(|(r, s)| r.distance(*s))
                     .collect();
-                colormap::scale(&d, "displacement from b (mesh units)")
+                let (colours, legend) = colormap::scale(&d, "displacement from b (mesh units)");
+                (colours, legend, Some(d))
             }),
             ColourMap::GeodesicDistortion => against_shape().and_then(|result| {
                 let d =
                     iep_geom::geodesic_distortion_per_vertex(result, shape, DISTORTION_SAMPLES, 0)
                         .map_err(|e| e.to_string())?;
-                Ok(colormap::scale(&d, "geodesic distortion vs b (relative)"))
+                let (colours, legend) = colormap::scale(&d, "geodesic distortion vs b (relative)");
+                Ok((colours, legend, Some(d)))
             }),
             ColourMap::Ranking | ColourMap::Patches => self.ranking(role, mesh).map(|scores| {
                 let seeds = iep_geom::top_n(&scores, SEEDS);
                 if map == ColourMap::Ranking {
-                    ranking_colours(mesh, &scores, &seeds)
+                    let (colours, legend) = ranking_colours(mesh, &scores, &seeds);
+                    (
+                        colours,
+                        legend,
+                        Some(scores.iter().map(|&s| s as f32).collect()),
+                    )
                 } else {
-                    patch_colours(mesh, &seeds)
+                    let (colours, legend) = patch_colours(mesh, &seeds);
+                    (colours, legend, None)
                 }
             }),
         };
         match outcome {
-            Ok((colours, legend)) => Colouring {
+            Ok((colours, legend, values)) => Colouring {
                 colours,
                 legend: Some(legend),
+                values,
                 note: None,
             },
             Err(note) => Colouring::plain(n, Some(note)),

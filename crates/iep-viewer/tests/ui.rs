@@ -16,7 +16,7 @@ use iep_geom::Mesh;
 use iep_infer::Device;
 use iep_viewer::app::{Options, ViewerApp};
 use iep_viewer::role::Role;
-use iep_viewer::scene::{Controls, Method};
+use iep_viewer::scene::{ColourMap, Controls, Method};
 
 /// The label of the blend slider with the geometric method (the panel's words).
 const BLEND: &str = "blend rotations b to a";
@@ -383,5 +383,67 @@ fn the_frame_slider_shows_a_frame_and_cached_frames_come_back_at_once() {
         h.state().requests().0,
         sent,
         "no request for a cached frame"
+    );
+}
+
+#[test]
+fn clicking_a_view_picks_a_vertex_and_shows_its_index_and_value() {
+    let mut h = viewer(&asset("a.obj"), &asset("b.obj"), None);
+    settle(&mut h);
+    assert!(h.state().picked(Role::Result).is_none());
+    let at = inside_view(&h, Role::Result);
+    h.hover_at(at);
+    h.event(egui::Event::PointerButton {
+        pos: at,
+        button: egui::PointerButton::Primary,
+        pressed: true,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.event(egui::Event::PointerButton {
+        pos: at,
+        button: egui::PointerButton::Primary,
+        pressed: false,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.run();
+    let text = h
+        .state()
+        .picked(Role::Result)
+        .expect("the body is under the view's middle");
+    let index: usize = text["vertex ".len()..].parse().unwrap();
+    assert!(index < h.state().scene().shape.mesh.vertex_count());
+    assert!(shows(&h, &text), "the window shows {text:?}");
+
+    // With a colour map, the pick shows the vertex's value.
+    h.get_by_role_and_label(egui::Role::ComboBox, Role::Result.title())
+        .click();
+    h.run();
+    h.get_by_label(ColourMap::Displacement.name()).click();
+    h.run();
+    let text = h.state().picked(Role::Result).unwrap();
+    assert!(
+        text.starts_with(&format!("vertex {index} · displacement")),
+        "{text}"
+    );
+}
+
+#[test]
+fn camera_presets_turn_the_views() {
+    let mut h = viewer(&asset("a.obj"), &asset("b.obj"), None);
+    settle(&mut h);
+    let front = result_view(&mut h);
+    h.get_by_label("side").click();
+    h.run();
+    let side = result_view(&mut h);
+    assert!(
+        changed_fraction(&front, &side) > 0.02,
+        "the side view differs"
+    );
+    h.get_by_label("front").click();
+    h.run();
+    let again = result_view(&mut h);
+    assert!(
+        changed_fraction(&front, &again) < 0.001,
+        "front again is the front view"
     );
 }

@@ -32,6 +32,9 @@ mod panel;
 mod requests;
 mod soak;
 
+/// The turntable's turn, radians a second.
+const TURNTABLE_SPEED: f32 = 0.6;
+
 /// The views' aspect ratio before the first layout (about that of a 1400 × 720 window).
 const VIEW_ASPECT: f32 = 0.47;
 
@@ -134,6 +137,10 @@ pub struct ViewerApp {
     soak: Option<Soak>,
     /// The motion played as a, if one was opened.
     motion: Option<Motion>,
+    /// The vertex picked (clicked) on each view.
+    picked: PerRole<Option<usize>>,
+    /// Turn the camera about the vertical while on.
+    turntable: bool,
 }
 
 impl ViewerApp {
@@ -205,6 +212,8 @@ impl ViewerApp {
             measure: Measure::default(),
             soak: options.soak.map(Soak::new),
             motion: None,
+            picked: PerRole::default(),
+            turntable: false,
         };
         match &options.motion {
             Some(spec) => {
@@ -256,6 +265,25 @@ impl ViewerApp {
             frames: m.sequence.len(),
             playing: m.playing,
             cached: m.cache.len(),
+        })
+    }
+
+    /// The vertex picked on `role`'s view and what it shows: "vertex 1234" and, where the
+    /// view's colour map has values, the value.
+    pub fn picked(&self, role: Role) -> Option<String> {
+        let vertex = self.picked[role]?;
+        let mesh = self.scene.mesh(role)?;
+        if vertex >= mesh.vertex_count() {
+            return None; // picked on a mesh since replaced
+        }
+        let colouring = self.colourings[role].as_ref();
+        let value =
+            colouring.and_then(|c| Some((c.values.as_ref()?.get(vertex)?, c.legend.as_ref()?)));
+        Some(match value {
+            Some((value, Legend::Scale { title, .. } | Legend::Categories { title, .. })) => {
+                format!("vertex {vertex} · {title} {value:.4}")
+            }
+            None => format!("vertex {vertex}"),
         })
     }
 
@@ -373,7 +401,12 @@ impl ViewerApp {
         ui.horizontal(|ui| {
             for role in Role::ALL {
                 ui.vertical(|ui| {
-                    ui.label(role.title());
+                    ui.horizontal(|ui| {
+                        ui.label(role.title());
+                        if let Some(text) = self.picked(role) {
+                            ui.small(text);
+                        }
+                    });
                     let image = egui::Image::from_texture((
                         self.gpu.textures[role],
                         egui::vec2(width, height),
@@ -383,6 +416,9 @@ impl ViewerApp {
                     let response = ui.add(image);
                     rects[role] = response.rect;
                     self.camera_input(ui, &response, height);
+                    if response.clicked() {
+                        self.pick_vertex(role, &response);
+                    }
                     if role == Role::Result && self.scene.result.is_none() {
                         let why = match (&self.method, &self.model) {
                             (Method::Model, ModelState::Missing(why)) => why.as_str(),
@@ -400,6 +436,27 @@ impl ViewerApp {
             }
         });
         rects
+    }
+
+    /// Picks the vertex under the click on `role`'s view (none where the click missed).
+    fn pick_vertex(&mut self, role: Role, response: &egui::Response) {
+        let (Some(at), Some(mesh)) = (response.interact_pointer_pos(), self.scene.mesh(role))
+        else {
+            return;
+        };
+        let rect = response.rect;
+        let ndc = glam::Vec2::new(
+            (at.x - rect.left()) / rect.width() * 2.0 - 1.0,
+            1.0 - (at.y - rect.top()) / rect.height() * 2.0,
+        );
+        // Within 8 pixels, in the view's normalised units (2 across its height).
+        let radius = 16.0 / rect.height().max(1.0);
+        self.picked[role] = self.camera.pick(
+            rect.width() / rect.height().max(1.0),
+            mesh.positions(),
+            ndc,
+            radius,
+        );
     }
 
     fn camera_input(&mut self, ui: &egui::Ui, response: &egui::Response, height: f32) {
@@ -433,6 +490,11 @@ impl eframe::App for ViewerApp {
         let ctx = ui.ctx().clone();
         self.handle_replies();
         self.play(&ctx);
+        if self.turntable {
+            self.camera.yaw += ctx.input(|i| i.stable_dt).min(0.25) * TURNTABLE_SPEED;
+            self.redraw = true;
+            ctx.request_repaint();
+        }
         self.handle_dialog();
         let actions = egui::Panel::left("controls")
             .default_size(300.0)

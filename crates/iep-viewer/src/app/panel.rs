@@ -216,7 +216,17 @@ impl ViewerApp {
             if ui.button("fit").clicked() {
                 actions.push(Action::Fit);
             }
+            ui.checkbox(&mut self.turntable, "turntable");
         });
+        ui.horizontal(|ui| {
+            for preset in crate::camera::Preset::ALL {
+                if ui.button(preset.name()).clicked() {
+                    self.camera.look_from(preset);
+                    self.redraw = true;
+                }
+            }
+        });
+        ui.small("click a view to pick a vertex");
         ui.separator();
         ui.heading("Files");
         ui.horizontal(|ui| {

@@ -1,6 +1,7 @@
 //! `--soak SECONDS`: move the blend slider back and forth every frame for that long, as a hand
-//! dragging it would, then wait for the last result, print what was asked and answered and the
-//! memory at start and end, and close. `scripts/soak.sh` runs it under Xvfb.
+//! dragging it would (with `--motion`: play the motion, looping), then wait for the last
+//! result, print what was asked and answered, the mean frame time and the memory at start and
+//! end, and close. `scripts/soak.sh` runs it under Xvfb.
 
 use super::*;
 
@@ -63,9 +64,20 @@ impl ViewerApp {
         let elapsed = start.elapsed();
         if elapsed < soak.duration {
             soak.frames += 1;
-            self.controls.blend = blend_at(elapsed.as_secs_f32());
-            self.request_result();
+            match &mut self.motion {
+                Some(motion) => {
+                    motion.playing = true;
+                    motion.looping = true;
+                }
+                None => {
+                    self.controls.blend = blend_at(elapsed.as_secs_f32());
+                    self.request_result();
+                }
+            }
             return;
+        }
+        if let Some(motion) = &mut self.motion {
+            motion.playing = false;
         }
         let (sent, unanswered) = (self.requests.next_id, self.requests.sent.len());
         if unanswered > 0 && elapsed < soak.duration + GRACE {
@@ -75,9 +87,11 @@ impl ViewerApp {
         let mib =
             |b: Option<u64>| b.map_or("unknown".into(), |b| format!("{:.1}", b as f64 / 1048576.0));
         let report = format!(
-            "soak: {:.1} s, {} frames, {sent} requests, {unanswered} unanswered, rss {} -> {} MiB",
+            "soak: {:.1} s, {} frames (mean {:.1} ms), {sent} requests, {unanswered} unanswered, \
+             rss {} -> {} MiB",
             soak.duration.as_secs_f64(),
             soak.frames,
+            soak.duration.as_secs_f64() * 1e3 / soak.frames.max(1) as f64,
             mib(soak.rss_at_start),
             mib(resident_bytes()),
         );
