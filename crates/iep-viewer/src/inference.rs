@@ -70,6 +70,20 @@ impl Geometric {
             .map_err(|e| e.to_string())
     }
 
+    /// The result `request` asks for: the model's decode onto b (refined or raw) or the
+    /// geometric transfer; `model` is needed for the former.
+    pub fn result(&self, model: Option<&Transfer>, request: &Request) -> Result<Mesh, String> {
+        match request {
+            Request::Model { code, refine } => {
+                let raw = model
+                    .ok_or_else(|| "no model loaded".to_string())?
+                    .decode(code, &self.shape)?;
+                if *refine { self.refine(&raw) } else { Ok(raw) }
+            }
+            Request::Geometric { blend } => self.blend(*blend),
+        }
+    }
+
     /// A model's result (b's faces) refined with [`TransferOptions::REFINE`]: b's own edges,
     /// turned as the result's one-rings are turned from b's, so that b's body is restored and
     /// the result's pose kept.
@@ -311,24 +325,6 @@ struct Pair {
     geometric: Geometric,
 }
 
-impl Pair {
-    fn result(&self, model: Option<&Transfer>, request: &Request) -> Result<Mesh, String> {
-        match request {
-            Request::Model { code, refine } => {
-                let raw = model
-                    .ok_or_else(|| "no model loaded".to_string())?
-                    .decode(code, &self.shape)?;
-                if *refine {
-                    self.geometric.refine(&raw)
-                } else {
-                    Ok(raw)
-                }
-            }
-            Request::Geometric { blend } => self.geometric.blend(*blend),
-        }
-    }
-}
-
 fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl Fn()) {
     let mut transfer: Option<Transfer> = None;
     let mut pair: Option<Pair> = None;
@@ -386,7 +382,10 @@ fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl
             && frame == pair.frame
         {
             let start = Instant::now();
-            let result = pair.result(transfer.as_ref(), &request).map(Arc::new);
+            let result = pair
+                .geometric
+                .result(transfer.as_ref(), &request)
+                .map(Arc::new);
             send(Reply::Result {
                 generation: g,
                 frame,

@@ -447,3 +447,39 @@ fn camera_presets_turn_the_views() {
         "front again is the front view"
     );
 }
+
+#[test]
+fn the_motion_exports_from_its_button_as_frames_and_a_gltf_file() {
+    let (dir, frames) = motion_folder(3);
+    let out = tempfile::tempdir().unwrap();
+    let folder = out.path().join("on_b");
+    let mut h = viewer(&asset("a.obj"), &asset("b.obj"), None);
+    settle(&mut h);
+    let at = inside_view(&h, Role::Pose);
+    drop_file(&mut h, dir.path(), at);
+    settle(&mut h);
+
+    let field = h.get_by_role_and_label(egui::Role::TextInput, "motion export folder");
+    field.focus();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.get_by_role_and_label(egui::Role::TextInput, "motion export folder")
+        .type_text(folder.to_str().unwrap());
+    h.run();
+    h.get_by_label("export motion").click();
+    h.run_steps(2);
+    wait_for(&mut h, "the export to finish", |app| !app.exporting());
+    assert!(h.state().error().is_none(), "{:?}", h.state().error());
+    assert!(shows(&h, "wrote 3 frames"), "the window says what was written");
+
+    let b = iep_geom::load_mesh(asset("b.obj")).unwrap();
+    for (k, frame) in frames.iter().enumerate() {
+        let written = iep_geom::load_mesh(folder.join(format!("{k:03}.obj"))).unwrap();
+        let expected =
+            iep_geom::correspondence_transfer(frame, &b, &iep_geom::TransferOptions::default())
+                .unwrap();
+        assert_eq!(written.faces(), b.faces());
+        assert!(max_distance(&written, &expected) < 1e-4, "frame {k}");
+    }
+    let glb = std::fs::read(folder.join("motion.glb")).unwrap();
+    assert_eq!(&glb[..4], b"glTF");
+}

@@ -7,6 +7,10 @@ use super::*;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Purpose {
     Open(Role),
+    /// A folder of frames to play as a.
+    OpenMotion,
+    /// The folder the motion export writes.
+    MotionExport,
     Model,
     ExportResult,
     Screenshot,
@@ -55,6 +59,8 @@ impl ViewerApp {
         };
         match purpose {
             Purpose::Open(role) => self.open_mesh(role, &path),
+            Purpose::OpenMotion => self.open_motion(&path.to_string_lossy()),
+            Purpose::MotionExport => self.motion_export_path = path.display().to_string(),
             Purpose::Model => self.open_model(&path),
             Purpose::ExportResult => {
                 self.export_path = path.display().to_string();
@@ -74,6 +80,7 @@ impl ViewerApp {
             let dialog = rfd::FileDialog::new();
             let path = match purpose {
                 Purpose::Open(_) => dialog.add_filter("mesh", &["obj", "ply"]).pick_file(),
+                Purpose::OpenMotion | Purpose::MotionExport => dialog.pick_folder(),
                 Purpose::Model => dialog.add_filter("TorchScript model", &["pt"]).pick_file(),
                 Purpose::ExportResult => dialog.add_filter("mesh", &["obj", "ply"]).save_file(),
                 Purpose::Screenshot => dialog.add_filter("PNG", &["png"]).save_file(),

@@ -20,12 +20,14 @@ use crate::role::{PerRole, Role};
 use crate::scene::{ColourMap, Colouring, Controls, Loaded, Method, Scene};
 use crate::views::Views;
 use capture::Measure;
+use export::Export;
 use files::Purpose;
 use motion::Motion;
 use requests::{Requests, Timings};
 use soak::Soak;
 
 mod capture;
+mod export;
 mod files;
 mod motion;
 mod panel;
@@ -141,6 +143,12 @@ pub struct ViewerApp {
     picked: PerRole<Option<usize>>,
     /// Turn the camera about the vertical while on.
     turntable: bool,
+    /// Where inference runs (the motion export loads its own model there).
+    device: Device,
+    /// The folder the motion export writes.
+    motion_export_path: String,
+    /// The motion export under way, if any.
+    export: Option<Export>,
 }
 
 impl ViewerApp {
@@ -214,6 +222,9 @@ impl ViewerApp {
             motion: None,
             picked: PerRole::default(),
             turntable: false,
+            device: options.device,
+            motion_export_path: "retargeted".into(),
+            export: None,
         };
         match &options.motion {
             Some(spec) => {
@@ -504,7 +515,7 @@ impl eframe::App for ViewerApp {
                     .inner
             })
             .inner;
-        self.apply(actions);
+        self.apply(&ctx, actions);
         let rects = egui::CentralPanel::default()
             .show(ui, |ui| self.views_ui(ui))
             .inner;

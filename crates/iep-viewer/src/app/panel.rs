@@ -72,6 +72,8 @@ pub(super) enum Action {
     SaveScreenshot,
     /// Show this frame of the motion as a.
     ShowFrame(usize),
+    /// Retarget the whole motion onto b and write it to the motion export folder.
+    ExportMotion,
 }
 
 impl ViewerApp {
@@ -91,6 +93,22 @@ impl ViewerApp {
         }
         if let Some(frame) = self.timeline_ui(ui) {
             actions.push(Action::ShowFrame(frame));
+        }
+        if self.motion.is_some() {
+            let (export, pick) = path_row(
+                ui,
+                "motion export folder",
+                &mut self.motion_export_path,
+                "export motion",
+            );
+            if export {
+                actions.push(Action::ExportMotion);
+            }
+            if pick {
+                actions.push(Action::Pick(Purpose::MotionExport));
+            }
+            self.export_ui(ui);
+            ui.separator();
         }
         ui.heading("Model");
         match &self.model {
@@ -232,6 +250,7 @@ impl ViewerApp {
         ui.horizontal(|ui| {
             for (label, purpose) in [
                 ("open a…", Purpose::Open(Role::Pose)),
+                ("motion…", Purpose::OpenMotion),
                 ("open b…", Purpose::Open(Role::Shape)),
                 ("model…", Purpose::Model),
             ] {
@@ -269,7 +288,7 @@ impl ViewerApp {
     }
 
     /// Carries out what the panel asked for, in order.
-    pub(super) fn apply(&mut self, actions: Vec<Action>) {
+    pub(super) fn apply(&mut self, ctx: &egui::Context, actions: Vec<Action>) {
         for action in actions {
             match action {
                 Action::Transfer => {
@@ -277,6 +296,7 @@ impl ViewerApp {
                     self.request_result();
                 }
                 Action::ShowFrame(frame) => self.show_frame(frame),
+                Action::ExportMotion => self.export_motion(ctx),
                 Action::ChooseMethod(method) => self.choose_method(method),
                 Action::Swap => {
                     self.motion = None; // a frame becomes b: the motion ends
