@@ -10,6 +10,7 @@ from pathlib import Path
 import iep_geom
 import numpy as np
 import pytest
+from conftest import REPO
 
 from iep_train.data.bodies import SubjectRanges
 from iep_train.data.layouts import DataSpec
@@ -21,6 +22,7 @@ from iep_train.evaluate import (
     SPLITS,
     UNCHANGED,
     evaluate,
+    load_model,
     model_rows,
     pairs,
     table,
@@ -93,10 +95,11 @@ def test_an_oracle_scores_zero_and_the_baseline_what_iep_geom_says(
     assert got == pytest.approx(expected, rel=1e-9)
     assert "oracle" in table(report)
     # Refining the ground truth (already b's body in a's pose) moves it by the refinement's own
-    # floor: the geometric transfer's error, about 2 cm (pose-dependent bulges are no rotation).
+    # floor: the geometric transfer's error, about 2 cm (pose-dependent bulges are no rotation),
+    # and the weak position pull's drift towards b's own pose, about 1 cm more.
     for split in SPLITS:
         again = report["models"]["oracle, refined"]["splits"][split]
-        assert 0 < again["disentanglement_error"] < 0.03
+        assert 0 < again["disentanglement_error"] < 0.035
 
 
 def test_model_rows_are_raw_refined_and_from_a_shuffled_half(test_set: Path) -> None:
@@ -173,3 +176,56 @@ def test_the_geometric_transfer_reproduces_the_measured_figures(
         # It beats copying the pose source in identity and in geodesics.
         assert geometric["edge_length_error"] < 0.8 * copied["edge_length_error"]
         assert geometric["geodesic_distortion"] < copied["geodesic_distortion"]
+
+
+@pytest.fixture(scope="module")
+def wide_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Ten subjects of the default (wide) phenotype ranges, the bundled model's training
+    distribution, in the named poses on the small topology."""
+    root = tmp_path_factory.mktemp("wide")
+    generate(root, SynthConfig(subjects=10, random_poses=0, topology="2500", preview_count=4))
+    return root
+
+
+def test_refining_the_bundled_models_results_restores_b_s_body_and_keeps_the_pose(
+    wide_set: Path,
+) -> None:
+    """The bundled model's results carried onto the shape source's edges with iep_geom's
+    refinement options: nearer the ground truth's edge lengths than the midpoint between
+    "shape unchanged" and "pose source copied" (the intrinsic floor) and than 1.5× "shape
+    unchanged" (the goal; the earlier options, 10 iterations at 1e-3, missed it), nearer than
+    one solve with the transfer's default options, at a lower vertex error than that solve."""
+    transfer, _ = load_model(REPO / "assets" / "model.pt")
+    ds = SyntheticBodies(wide_set, "unseen_both", labels=True)
+    f = ds.faces
+    rows: dict[str, list[tuple[float, float]]] = {}
+    for i, j, k in pairs(ds, 8, np.random.default_rng(0)):
+        pose, shape, truth = ds.vertices(i), ds.vertices(j), ds.vertices(k)
+        raw = np.ascontiguousarray(transfer(pose, shape, f))
+        results = {
+            UNCHANGED: shape,
+            COPIED: pose,
+            "one solve": iep_geom.correspondence_transfer(raw, shape, f),
+            "refined": iep_geom.correspondence_transfer(
+                raw,
+                shape,
+                f,
+                iterations=iep_geom.REFINE_ITERATIONS,
+                position_weight=iep_geom.REFINE_POSITION_WEIGHT,
+            ),
+        }
+        for name, out in results.items():
+            rows.setdefault(name, []).append(
+                (
+                    iep_geom.disentanglement_error(out, truth),
+                    iep_geom.edge_length_error(out, truth, f),
+                )
+            )
+    figures = {name: np.mean(values, axis=0) for name, values in rows.items()}
+    midpoint = (figures[UNCHANGED][1] + figures[COPIED][1]) / 2
+    assert figures["refined"][1] < midpoint, figures
+    # And the goal: within 1.5× the edge-length error of b itself (its pose-free body).
+    assert figures["refined"][1] < 1.5 * figures[UNCHANGED][1], figures
+    assert figures["refined"][1] < 0.8 * figures["one solve"][1], figures
+    assert figures["refined"][0] < figures["one solve"][0], figures
+    assert figures["refined"][0] < 0.5 * figures[UNCHANGED][0], figures

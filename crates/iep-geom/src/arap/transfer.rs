@@ -33,15 +33,19 @@ impl Default for TransferOptions {
 
 impl TransferOptions {
     /// The options for refining a learned model's result (which has the shape source's
-    /// vertices) onto the shape source: 10 iterations with position weight `1e-3`. The result's
-    /// rotations are noisy where a network distorts the body; more local–global iterations with
-    /// a firmer position pull smooth them while keeping the result's pose. On the default
-    /// synthetic test splits, refining a teacher-trained network's results this way gave
-    /// 18.2 cm / 5.9 % (vertex / edge-length error to the ground truth) against 21.0 cm / 9.5 %
-    /// with [`TransferOptions::default`] and 18.7 cm / 34 % raw.
+    /// vertices) onto the shape source: 30 iterations with position weight `2e-4`. The
+    /// result's rotations are inconsistent where a network distorts the body, and the position
+    /// pull holds on to that distortion: more local–global iterations with a weak pull rebuild
+    /// the shape source's edges while keeping the result's pose (a weaker pull or many more
+    /// iterations drift back towards the shape source's own pose). On 24 pairs of the
+    /// default synthetic set's unseen_both split, the bundled model's results refined this way
+    /// are 15.4 cm / 4.5 % from the ground truth (vertex / edge-length error), against
+    /// 15.3 cm / 6.3 % with 10 iterations at `1e-3`, 16.6 cm / 9.1 % with
+    /// [`TransferOptions::default`] and 17.7 cm / 39 % raw; smoothing the rotations over
+    /// neighbourhoods before the solve did worse.
     pub const REFINE: TransferOptions = TransferOptions {
-        iterations: 10,
-        position_weight: 1e-3,
+        iterations: 30,
+        position_weight: 2e-4,
     };
 }
 
