@@ -5,7 +5,10 @@
 //! - `slider to result`: a new pose code decoded by the model, uploaded and drawn (the
 //!   window adds one thread hop and egui's own frame);
 //! - `slider to result (geometric)`: a new rotation blend solved by the geometric transfer
-//!   (factored once for the pair), uploaded and drawn.
+//!   (factored once for the pair), uploaded and drawn;
+//! - `motion frame (geometric)`: one step of a playing motion: the next frame (a's body
+//!   moving from its pose to b's) retargeted onto b with b's factorisations kept, and the
+//!   pose and result views uploaded and drawn.
 //!
 //! `cargo bench -p iep-viewer --bench frame`
 
@@ -86,6 +89,29 @@ fn bench(c: &mut Criterion) {
     let geometric = Geometric::new(scene.pose.mesh.clone(), scene.shape.mesh.clone());
     slider("slider to result (geometric)", &|blend| {
         geometric.blend(blend).unwrap()
+    });
+    let motion: Vec<Arc<iep_geom::Mesh>> = (0..=10)
+        .map(|k| {
+            let towards_b = Geometric::new(scene.shape.mesh.clone(), scene.pose.mesh.clone());
+            Arc::new(towards_b.blend(k as f32 / 10.0).unwrap())
+        })
+        .collect();
+    let mut frame = 0;
+    group.bench_function("motion frame (geometric)", |b| {
+        b.iter(|| {
+            frame = (frame + 1) % motion.len();
+            let pose = &motion[frame];
+            let result = geometric.with_pose(pose.clone()).blend(1.0).unwrap();
+            let o = &mut offscreen;
+            let colours = vec![iep_viewer::colormap::PLAIN; result.vertex_count()];
+            for (role, mesh) in [(Role::Pose, &**pose), (Role::Result, &result)] {
+                o.views
+                    .set_mesh(&o.device, &o.queue, role, Some((mesh, &colours)));
+            }
+            o.views
+                .draw(&o.renderer, &o.device, &o.queue, &camera, false);
+            wait(o);
+        });
     });
     group.finish();
 }

@@ -43,3 +43,41 @@ pub fn save_png(path: &Path, image: &image::RgbaImage) -> iep_geom::Result<()> {
             .map_err(std::io::Error::other)
     })
 }
+
+/// Writes `frames` as an animated GIF that loops forever, `fps` frames a second, atomically
+/// (see [`iep_geom::fs::write_atomically`]); GIF counts time in hundredths of a second. It keeps 256 colours a frame: enough for shaded
+/// meshes on a plain background.
+///
+/// ```
+/// let dir = tempfile::tempdir().unwrap();
+/// let path = dir.path().join("blink.gif");
+/// let frames = [image::Rgba([255, 0, 0, 255]), image::Rgba([0, 0, 255, 255])]
+///     .map(|c| image::RgbaImage::from_pixel(8, 8, c));
+/// iep_viewer::save_gif(&path, &frames, 2.0).unwrap();
+/// assert_eq!(&std::fs::read(&path).unwrap()[..6], b"GIF89a");
+/// ```
+pub fn save_gif(path: &Path, frames: &[image::RgbaImage], fps: f32) -> iep_geom::Result<()> {
+    use image::codecs::gif::{GifEncoder, Repeat};
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(iep_geom::GeomError::InvalidArgument(format!(
+            "{}: frames a second must be positive, not {fps}",
+            path.display()
+        )));
+    }
+    let delay =
+        image::Delay::from_saturating_duration(std::time::Duration::from_secs_f32(1.0 / fps));
+    iep_geom::fs::write_atomically(path, |out| {
+        // Speed 10 of 1–30: a good palette at a few milliseconds a frame.
+        let mut encoder = GifEncoder::new_with_speed(out, 10);
+        encoder
+            .set_repeat(Repeat::Infinite)
+            .map_err(std::io::Error::other)?;
+        encoder
+            .encode_frames(
+                frames
+                    .iter()
+                    .map(|f| image::Frame::from_parts(f.clone(), 0, 0, delay)),
+            )
+            .map_err(std::io::Error::other)
+    })
+}

@@ -1,13 +1,16 @@
 //! `iep-viewer [a.obj b.obj]`: the pose source, the shape source and the transferred mesh side
 //! by side, with the method selector (geometric where a and b share faces, or the model) and
 //! live pose sliders. `--screenshot out.png` renders one frame offscreen
-//! instead (no window; any wgpu adapter, software included).
+//! instead (no window; any wgpu adapter, software included); with `--motion`,
+//! `--screenshot out.gif` renders every frame of the motion into an animated GIF.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
+use iep_geom::Sequence;
 use iep_infer::Device;
 use iep_viewer::app::{Options, ViewerApp};
 use iep_viewer::camera::OrbitCamera;
@@ -25,7 +28,8 @@ struct Cli {
     shape: Option<PathBuf>,
     /// Play a motion as the pose source: a folder of OBJ/PLY frames in name order, or
     /// FILE.hdf5:KEY (a DFAUST entry); `python -m iep_train.data motion` writes a sample.
-    #[arg(long, value_name = "DIR|FILE.hdf5:KEY", conflicts_with = "screenshot")]
+    /// With --screenshot, every frame goes into an animated GIF.
+    #[arg(long, value_name = "DIR|FILE.hdf5:KEY")]
     motion: Option<String>,
     /// The TorchScript model; default: the bundled assets/model.pt when it exists.
     #[arg(long)]
@@ -44,9 +48,13 @@ struct Cli {
     /// Where inference runs: cpu, cuda, cuda:N or best.
     #[arg(long, default_value = "best")]
     device: Device,
-    /// Render one frame of the three views offscreen into this PNG and exit.
-    #[arg(long, value_name = "PNG")]
+    /// Render one frame of the three views offscreen into this PNG and exit; with --motion,
+    /// every frame of the motion into this GIF.
+    #[arg(long, value_name = "PNG|GIF")]
     screenshot: Option<PathBuf>,
+    /// With --screenshot and --motion: the GIF's frames a second.
+    #[arg(long, default_value_t = 12.0, value_parser = parse_fps)]
+    fps: f32,
     /// With --screenshot: each view's size in pixels.
     #[arg(long, default_value = "400x600", value_parser = parse_size)]
     view_size: (u32, u32),
@@ -103,6 +111,13 @@ fn parse_seconds(s: &str) -> Result<Duration, String> {
         .filter(|t| (0.0..=86400.0).contains(t))
         .map(Duration::from_secs_f64)
         .ok_or(format!("{s:?}: expected seconds from 0 to 86400"))
+}
+
+fn parse_fps(s: &str) -> Result<f32, String> {
+    s.parse::<f32>()
+        .ok()
+        .filter(|f| (1.0..=100.0).contains(f))
+        .ok_or(format!("{s:?}: expected frames a second from 1 to 100"))
 }
 
 fn parse_map(s: &str) -> Result<(Role, ColourMap), String> {
@@ -204,7 +219,8 @@ fn main() -> Result<()> {
     .map_err(|e| anyhow::anyhow!("{}", failure.unwrap_or_else(|| e.to_string())))
 }
 
-/// `--screenshot`: the same scene, transfer and renderer as the window, one frame, no window.
+/// `--screenshot`: the same scene, transfer and renderer as the window, no window: one frame
+/// into a PNG, or with `--motion` every frame of the motion into a GIF, seen by one camera.
 fn screenshot(
     cli: &Cli,
     pose: &Path,
@@ -212,75 +228,140 @@ fn screenshot(
     model: Option<&Path>,
     out: &Path,
 ) -> Result<()> {
-    let mut scene = Scene {
-        pose: Loaded::read(pose).map_err(anyhow::Error::msg)?,
-        shape: Loaded::read(shape).map_err(anyhow::Error::msg)?,
+    let gif = out
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gif"));
+    let poses = match &cli.motion {
+        Some(_) if !gif => bail!(
+            "{}: with --motion, --screenshot writes an animated GIF: name a .gif file",
+            out.display()
+        ),
+        Some(spec) => {
+            let sequence = Sequence::open(spec)?;
+            sequence
+                .frames()
+                .iter()
+                .zip(sequence.names())
+                .map(|(frame, name)| Loaded {
+                    mesh: Arc::new(frame.clone()),
+                    path: format!("{spec}: {name}").into(),
+                })
+                .collect()
+        }
+        None => vec![Loaded::read(pose).map_err(anyhow::Error::msg)?],
+    };
+    let shape = Loaded::read(shape).map_err(anyhow::Error::msg)?;
+    let scene = |pose: &Loaded| Scene {
+        pose: pose.clone(),
+        shape: shape.clone(),
         result: None,
     };
-    let method = cli.method.unwrap_or_else(|| scene.default_method());
-    let geometric = Geometric::new(scene.pose.mesh.clone(), scene.shape.mesh.clone());
+    let method = cli
+        .method
+        .unwrap_or_else(|| scene(&poses[0]).default_method());
     // A model named on the command line is checked even where the geometric method makes the
     // picture: a broken file is an error, not silently ignored.
     let transfer = match (model, method == Method::Model || cli.model.is_some()) {
         (Some(path), true) => Some(Transfer::load(path, cli.device).map_err(anyhow::Error::msg)?),
         _ => None,
     };
-    match (method, transfer) {
-        (Method::Geometric, _) => {
-            let result = geometric.blend(cli.blend).map_err(anyhow::Error::msg)?;
-            scene.result = Some(result.into());
-        }
-        (Method::Model, Some(transfer)) => {
-            let codes = transfer
-                .encode(&scene.pose.mesh, &scene.shape.mesh)
-                .map_err(anyhow::Error::msg)?;
-            let controls = Controls {
-                blend: cli.blend,
-                ..Controls::reset(0)
-            };
-            let code = controls.code(&codes.pose, &codes.shape, &transfer.metadata().pose_pca);
-            let mut result = transfer
-                .decode(&code, &scene.shape.mesh)
-                .map_err(anyhow::Error::msg)?;
-            if !cli.no_refine {
-                result = geometric.refine(&result).map_err(anyhow::Error::msg)?;
-            }
-            scene.result = Some(result.into());
-        }
-        (Method::Model, None) => {
-            eprintln!("no model (assets/model.pt is missing): the result view stays empty");
-        }
+    if method == Method::Model && transfer.is_none() {
+        eprintln!("no model (assets/model.pt is missing): the result view stays empty");
     }
+    // b's factorisations are shared by every frame.
+    let geometric = Geometric::new(poses[0].mesh.clone(), shape.mesh.clone());
+    let scenes = poses
+        .iter()
+        .map(|pose| {
+            let frame = geometric.with_pose(pose.mesh.clone());
+            let result = result_of(cli, method, &frame, transfer.as_ref(), pose, &shape)?;
+            Ok(Scene {
+                result: result.map(Arc::new),
+                ..scene(pose)
+            })
+        })
+        .collect::<Result<Vec<Scene>>>()?;
     let mut maps = PerRole::<ColourMap>::default();
     for (role, map) in &cli.maps {
         maps[*role] = *map;
     }
     for (role, &map) in maps.iter() {
-        if let Some(note) = scene.colouring(map, role).note {
+        if let Some(note) = scenes[0].colouring(map, role).note {
             eprintln!("{}: {note}", role.title());
         }
     }
     let (w, h) = cli.view_size;
     let mut offscreen = Offscreen::new(w, h).context("setting up offscreen rendering")?;
-    offscreen.set_scene(&scene, maps);
-    let (min, max) = scene.bounds();
+    let (min, max) = scenes
+        .iter()
+        .map(Scene::bounds)
+        .reduce(|(lo, hi), (a, b)| (lo.min(a), hi.max(b)))
+        .expect("a motion has at least one frame");
     let camera = OrbitCamera::fit(min, max, w as f32 / h as f32);
-    let image = offscreen.render(&camera, cli.wireframe)?;
-    if image.width() != 3 * w {
-        bail!(
-            "rendered {}×{} instead of {}×{h}",
-            image.width(),
-            image.height(),
-            3 * w
-        );
+    let images = scenes
+        .iter()
+        .map(|scene| {
+            offscreen.set_scene(scene, maps);
+            let image = offscreen.render(&camera, cli.wireframe)?;
+            if image.width() != 3 * w {
+                bail!(
+                    "rendered {}×{} instead of {}×{h}",
+                    image.width(),
+                    image.height(),
+                    3 * w
+                );
+            }
+            Ok(image)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    if cli.motion.is_some() {
+        iep_viewer::save_gif(out, &images, cli.fps)?;
+    } else {
+        iep_viewer::save_png(out, &images[0])?;
     }
-    iep_viewer::save_png(out, &image)?;
     eprintln!(
-        "{}: {}×{} ({})",
+        "{}: {} frame(s) of {}×{} ({})",
         out.display(),
-        image.width(),
-        image.height(),
+        images.len(),
+        3 * w,
+        h,
         offscreen.adapter.name
     );
     Ok(())
+}
+
+/// The result view of one pose source: the geometric transfer, or the model's decode (refined
+/// unless `--no-refine`), at `--blend`; `None` when the model is asked for and there is none.
+fn result_of(
+    cli: &Cli,
+    method: Method,
+    geometric: &Geometric,
+    transfer: Option<&Transfer>,
+    pose: &Loaded,
+    shape: &Loaded,
+) -> Result<Option<iep_geom::Mesh>> {
+    let transfer = match (method, transfer) {
+        (Method::Geometric, _) => {
+            return Ok(Some(
+                geometric.blend(cli.blend).map_err(anyhow::Error::msg)?,
+            ));
+        }
+        (Method::Model, None) => return Ok(None),
+        (Method::Model, Some(transfer)) => transfer,
+    };
+    let codes = transfer
+        .encode(&pose.mesh, &shape.mesh)
+        .map_err(anyhow::Error::msg)?;
+    let controls = Controls {
+        blend: cli.blend,
+        ..Controls::reset(0)
+    };
+    let code = controls.code(&codes.pose, &codes.shape, &transfer.metadata().pose_pca);
+    let mut result = transfer
+        .decode(&code, &shape.mesh)
+        .map_err(anyhow::Error::msg)?;
+    if !cli.no_refine {
+        result = geometric.refine(&result).map_err(anyhow::Error::msg)?;
+    }
+    Ok(Some(result))
 }

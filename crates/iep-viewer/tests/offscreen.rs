@@ -15,7 +15,8 @@ use iep_viewer::offscreen::Offscreen;
 use iep_viewer::render::BACKGROUND;
 use iep_viewer::role::{PerRole, Role};
 use iep_viewer::scene::{ColourMap, Controls, Loaded, Scene};
-use image::RgbaImage;
+use image::codecs::gif::GifDecoder;
+use image::{AnimationDecoder, RgbaImage};
 
 const W: u32 = 200;
 const H: u32 = 300;
@@ -282,4 +283,54 @@ fn bad_input_is_a_clear_error_and_leaves_files_alone() {
     assert!(!not_a_model.status.success());
     assert!(String::from_utf8_lossy(&not_a_model.stderr).contains("broken.obj"));
     assert_eq!(std::fs::read(&png).unwrap(), b"precious");
+}
+
+#[test]
+fn a_motion_screenshot_is_a_gif_with_one_frame_a_pose_seen_by_one_camera() {
+    // A two-frame motion: b's own pose, then a's.
+    let out = tempfile::tempdir().unwrap();
+    let motion = out.path().join("motion");
+    std::fs::create_dir(&motion).unwrap();
+    std::fs::copy(asset("b.obj"), motion.join("0.obj")).unwrap();
+    std::fs::copy(asset("a.obj"), motion.join("1.obj")).unwrap();
+    let run = |target: &std::path::Path| {
+        Command::new(env!("CARGO_BIN_EXE_iep-viewer"))
+            .arg("--motion")
+            .arg(&motion)
+            .arg(asset("b.obj"))
+            .arg("--screenshot")
+            .arg(target)
+            .args(["--view-size", "200x300", "--no-model", "--fps", "5"])
+            .output()
+            .unwrap()
+    };
+    let gif = out.path().join("motion.gif");
+    let done = run(&gif);
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    let decoder =
+        GifDecoder::new(std::io::BufReader::new(std::fs::File::open(&gif).unwrap())).unwrap();
+    let frames = decoder.into_frames().collect_frames().unwrap();
+    assert_eq!(frames.len(), 2);
+    assert_eq!(frames[0].delay().numer_denom_ms(), (200, 1));
+    let [first, second] = [0, 1].map(|k| frames[k].buffer().clone());
+    assert_eq!(first.dimensions(), (3 * W, H));
+    // Frame 0 is b's own pose: the pose and result views are the shape view.
+    assert!(changed_fraction(&view(&first, 0), &view(&first, 1)) < 1e-3);
+    assert!(changed_fraction(&view(&first, 2), &view(&first, 1)) < 1e-3);
+    // One camera for the whole motion: b stays put; the result moves with the pose.
+    assert!(changed_fraction(&view(&first, 1), &view(&second, 1)) < 1e-3);
+    assert!(changed_fraction(&view(&first, 2), &view(&second, 2)) > 0.02);
+    assert!(changed_fraction(&view(&first, 0), &view(&second, 0)) > 0.02);
+
+    // A motion into a PNG is refused, naming the file.
+    let png = out.path().join("motion.png");
+    let refused = run(&png);
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains("motion.png") && err.contains("GIF"), "{err}");
+    assert!(!png.exists());
 }

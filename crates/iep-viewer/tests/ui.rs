@@ -469,7 +469,10 @@ fn the_motion_exports_from_its_button_as_frames_and_a_gltf_file() {
     h.run_steps(2);
     wait_for(&mut h, "the export to finish", |app| !app.exporting());
     assert!(h.state().error().is_none(), "{:?}", h.state().error());
-    assert!(shows(&h, "wrote 3 frames"), "the window says what was written");
+    assert!(
+        shows(&h, "wrote 3 frames"),
+        "the window says what was written"
+    );
 
     let b = iep_geom::load_mesh(asset("b.obj")).unwrap();
     for (k, frame) in frames.iter().enumerate() {
