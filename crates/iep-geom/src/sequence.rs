@@ -157,17 +157,12 @@ impl Sequence {
                 name: format!("{t}"),
                 error: Box::new(error),
             };
+            // Both check the coordinates are finite.
             let mesh = match frames.first() {
                 Some(first) => first.with_positions(positions),
                 None => Mesh::from_parts(positions, faces.clone(), &source),
             }
             .map_err(frame_error)?;
-            if let Err(problem) = crate::mesh::check_finite(mesh.positions()) {
-                return Err(frame_error(GeomError::InvalidMesh {
-                    origin: source.clone(),
-                    problem,
-                }));
-            }
             frames.push(mesh);
         }
         let names = (0..frame_count).map(|t| format!("{t:04}")).collect();
