@@ -12,6 +12,8 @@ use iep_geom::glam::DMat3;
 use iep_geom::{Mesh, ShapeTransfer, TransferOptions};
 use iep_infer::{Device, Metadata, Model, PoseCode};
 
+use crate::scene::{Controls, Method};
+
 /// The geometric side of one pair, each part computed the first time it is needed: b's system
 /// factored for the geometric method and a's rotations (a and b must share faces), and b's
 /// system factored for refining the model's results (any pair: a result has b's faces). b's
@@ -82,6 +84,43 @@ impl Geometric {
             }
             Request::Geometric { blend } => self.blend(*blend),
         }
+    }
+
+    /// The result of `method` with `controls` for this pair, computed here from the start: with
+    /// the model, a's and b's codes are encoded first (`model` is needed for it). What the
+    /// window asks the worker for in steps, `--screenshot` and the motion export do at once.
+    ///
+    /// ```
+    /// use std::sync::Arc;
+    /// use iep_viewer::inference::Geometric;
+    /// use iep_viewer::scene::{Controls, Method};
+    /// let sphere = Arc::new(iep_geom::primitives::icosphere(1));
+    /// let pair = Geometric::new(sphere.clone(), sphere.clone());
+    /// let same = pair.result_for(None, Method::Geometric, &Controls::reset(0), true).unwrap();
+    /// assert!(same.positions().iter().zip(sphere.positions()).all(|(a, b)| a.distance(*b) < 1e-4));
+    /// assert!(pair.result_for(None, Method::Model, &Controls::reset(0), true).is_err());
+    /// ```
+    pub fn result_for(
+        &self,
+        model: Option<&Transfer>,
+        method: Method,
+        controls: &Controls,
+        refine: bool,
+    ) -> Result<Mesh, String> {
+        let request = match (method, model) {
+            (Method::Geometric, _) => Request::Geometric {
+                blend: controls.blend,
+            },
+            (Method::Model, None) => return Err("no model loaded".into()),
+            (Method::Model, Some(t)) => {
+                let codes = t.encode(&self.pose, &self.shape)?;
+                Request::Model {
+                    code: controls.code(&codes.pose, &codes.shape, &t.metadata().pose_pca),
+                    refine,
+                }
+            }
+        };
+        self.result(model, &request)
     }
 
     /// A model's result (b's faces) refined with [`TransferOptions::REFINE`]: b's own edges,

@@ -238,14 +238,8 @@ fn screenshot(
         ),
         Some(spec) => {
             let sequence = Sequence::open(spec)?;
-            sequence
-                .frames()
-                .iter()
-                .zip(sequence.names())
-                .map(|(frame, name)| Loaded {
-                    mesh: Arc::new(frame.clone()),
-                    path: format!("{spec}: {name}").into(),
-                })
+            (0..sequence.len())
+                .map(|k| Loaded::frame(&sequence, k))
                 .collect()
         }
         None => vec![Loaded::read(pose).map_err(anyhow::Error::msg)?],
@@ -270,11 +264,23 @@ fn screenshot(
     }
     // b's factorisations are shared by every frame.
     let geometric = Geometric::new(poses[0].mesh.clone(), shape.mesh.clone());
+    let controls = Controls {
+        blend: cli.blend,
+        ..Controls::reset(0)
+    };
     let scenes = poses
         .iter()
         .map(|pose| {
-            let frame = geometric.with_pose(pose.mesh.clone());
-            let result = result_of(cli, method, &frame, transfer.as_ref(), pose, &shape)?;
+            // With the model asked for and none there, the result view stays empty.
+            let result = match (method, &transfer) {
+                (Method::Model, None) => None,
+                _ => Some(
+                    geometric
+                        .with_pose(pose.mesh.clone())
+                        .result_for(transfer.as_ref(), method, &controls, !cli.no_refine)
+                        .map_err(anyhow::Error::msg)?,
+                ),
+            };
             Ok(Scene {
                 result: result.map(Arc::new),
                 ..scene(pose)
@@ -328,40 +334,4 @@ fn screenshot(
         offscreen.adapter.name
     );
     Ok(())
-}
-
-/// The result view of one pose source: the geometric transfer, or the model's decode (refined
-/// unless `--no-refine`), at `--blend`; `None` when the model is asked for and there is none.
-fn result_of(
-    cli: &Cli,
-    method: Method,
-    geometric: &Geometric,
-    transfer: Option<&Transfer>,
-    pose: &Loaded,
-    shape: &Loaded,
-) -> Result<Option<iep_geom::Mesh>> {
-    let transfer = match (method, transfer) {
-        (Method::Geometric, _) => {
-            return Ok(Some(
-                geometric.blend(cli.blend).map_err(anyhow::Error::msg)?,
-            ));
-        }
-        (Method::Model, None) => return Ok(None),
-        (Method::Model, Some(transfer)) => transfer,
-    };
-    let codes = transfer
-        .encode(&pose.mesh, &shape.mesh)
-        .map_err(anyhow::Error::msg)?;
-    let controls = Controls {
-        blend: cli.blend,
-        ..Controls::reset(0)
-    };
-    let code = controls.code(&codes.pose, &codes.shape, &transfer.metadata().pose_pca);
-    let mut result = transfer
-        .decode(&code, &shape.mesh)
-        .map_err(anyhow::Error::msg)?;
-    if !cli.no_refine {
-        result = geometric.refine(&result).map_err(anyhow::Error::msg)?;
-    }
-    Ok(Some(result))
 }

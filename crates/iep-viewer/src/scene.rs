@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use iep_geom::{Connectivity, GeodesicGraph, Mesh};
+use iep_geom::{Connectivity, GeodesicGraph, Mesh, Sequence};
 use iep_infer::{PoseCode, PosePca};
 
 use crate::colormap::{self, Legend};
@@ -164,6 +164,27 @@ impl Loaded {
             mesh: Arc::new(mesh),
             path: path.to_path_buf(),
         })
+    }
+
+    /// Frame `frame` of a motion, named after the motion and the frame.
+    ///
+    /// ```
+    /// let sphere = iep_geom::primitives::icosphere(1);
+    /// let motion =
+    ///     iep_geom::Sequence::new("kick".into(), vec![sphere.clone(), sphere], vec!["0".into(), "1".into()])
+    ///         .unwrap();
+    /// let second = iep_viewer::scene::Loaded::frame(&motion, 1);
+    /// assert_eq!(second.path.to_str(), Some("kick [1]"));
+    /// ```
+    pub fn frame(sequence: &Sequence, frame: usize) -> Loaded {
+        Loaded {
+            mesh: Arc::new(sequence.frames()[frame].clone()),
+            path: PathBuf::from(format!(
+                "{} [{}]",
+                sequence.source(),
+                sequence.names()[frame]
+            )),
+        }
     }
 }
 

@@ -7,7 +7,7 @@ mod common;
 use std::process::Command;
 use std::sync::Arc;
 
-use common::{assert_lit_mesh, asset, changed_fraction, coverage, model};
+use common::{assert_lit_mesh, asset, changed_fraction, coverage, model, view};
 use iep_infer::Device;
 use iep_viewer::camera::OrbitCamera;
 use iep_viewer::inference::{Geometric, Transfer};
@@ -27,10 +27,6 @@ fn scene() -> Scene {
         shape: Loaded::read(&asset("b.obj")).unwrap(),
         result: None,
     }
-}
-
-fn view(image: &RgbaImage, i: u32) -> RgbaImage {
-    image::imageops::crop_imm(image, i * W, 0, W, H).to_image()
 }
 
 #[test]

@@ -58,23 +58,12 @@ impl Work {
         for (k, frame) in frames.iter().enumerate() {
             let result = match self.cached.get(&k) {
                 Some(mesh) => mesh.as_ref().clone(),
-                None => {
-                    let geometric = base.with_pose(Arc::new(frame.clone()));
-                    let request = match &transfer {
-                        Some(t) => {
-                            let codes = t.encode(frame, &self.shape)?;
-                            let pca = &t.metadata().pose_pca;
-                            Request::Model {
-                                code: self.controls.code(&codes.pose, &codes.shape, pca),
-                                refine: self.refine,
-                            }
-                        }
-                        None => Request::Geometric {
-                            blend: self.controls.blend,
-                        },
-                    };
-                    geometric.result(transfer.as_ref(), &request)?
-                }
+                None => base.with_pose(Arc::new(frame.clone())).result_for(
+                    transfer.as_ref(),
+                    self.method,
+                    &self.controls,
+                    self.refine,
+                )?,
             };
             let name = &self.sequence.names()[k];
             iep_geom::save_mesh(self.out.join(format!("{name}.obj")), &result)

@@ -39,18 +39,6 @@ impl Motion {
         }
     }
 
-    /// Frame `frame` as a mesh to show, named after the sequence and the frame.
-    fn loaded(&self, frame: usize) -> Loaded {
-        Loaded {
-            mesh: Arc::new(self.sequence.frames()[frame].clone()),
-            path: PathBuf::from(format!(
-                "{} [{}]",
-                self.sequence.source(),
-                self.sequence.names()[frame]
-            )),
-        }
-    }
-
     /// Advances the clock by `dt` seconds; returns the frame to show if it changed.
     fn tick(&mut self, dt: f32) -> Option<usize> {
         if !self.playing {
@@ -82,7 +70,7 @@ impl ViewerApp {
             Ok(sequence) => {
                 let frames = sequence.len();
                 let motion = Motion::new(sequence);
-                self.scene.pose = motion.loaded(0);
+                self.scene.pose = Loaded::frame(&motion.sequence, 0);
                 self.motion = Some(motion);
                 self.fit();
                 self.new_pair();
@@ -103,7 +91,7 @@ impl ViewerApp {
             return;
         };
         motion.frame = frame;
-        self.scene.pose = motion.loaded(frame);
+        self.scene.pose = Loaded::frame(&motion.sequence, frame);
         self.colourings[Role::Pose] = None;
         let cached = motion.cache.get(&frame).cloned();
         self.worker.send(Job::Frame {
