@@ -1,9 +1,12 @@
 """The losses are wired: gradients reach G, the discriminators learn, the intrinsic loss
 measures non-isometry, and a short run lowers the reconstruction loss."""
 
+from collections.abc import Callable
+
 import iep_geom
 import numpy as np
 import pytest
+import scipy.sparse
 import torch
 
 from iep_train.data.bodies import Subject, pose_bodies, topology
@@ -17,6 +20,7 @@ from iep_train.losses import (
     generator_gan_loss,
     geodesic_targets,
     intrinsic_loss,
+    path_lengths,
     poisson_disk_vertices,
     r1_penalty,
     reconstruction_loss,
@@ -119,21 +123,91 @@ def test_the_intrinsic_loss_sends_a_gradient_to_g(bodies) -> None:
     pose, shape, f = bodies
     e, g, _, _ = networks()
     fake = g(e(pose), shape)
-    targets = geodesic_targets(fake[0].detach().numpy(), shape[0].numpy(), f, seeds=2, k=40)
-    intrinsic_loss(fake[0], targets).backward()
+    graph = iep_geom.GeodesicGraph(shape[0].numpy(), f)
+    targets = geodesic_targets(graph, fake.detach().numpy(), shape.numpy(), seeds=2, k=40)
+    intrinsic_loss(fake, targets).backward()
     assert grad_norm(g) > 0
 
 
 def test_the_intrinsic_loss_is_zero_for_the_shape_and_grows_with_stretch(bodies) -> None:
     _, shape, f = bodies
-    s = shape[0]
-    targets = geodesic_targets(s.numpy(), s.numpy(), f, seeds=4, k=300)
+    s = shape[:1]
+    graph = iep_geom.GeodesicGraph(s[0].numpy(), f)
+    targets = geodesic_targets(graph, s.numpy(), s.numpy(), seeds=4, k=300)
     assert float(intrinsic_loss(s, targets)) < 1e-5
     rotation = torch.tensor([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     assert float(intrinsic_loss(s @ rotation.T + 2.0, targets)) < 1e-5  # an isometry
     mild = intrinsic_loss(s * torch.tensor([1.0, 1.0, 1.1]), targets)
     strong = intrinsic_loss(s * torch.tensor([1.0, 1.0, 1.4]), targets)
     assert 0.01 < float(mild) < float(strong)
+
+
+def incidence_paths(shape: np.ndarray, f: np.ndarray, seeds: np.ndarray, k: int) -> Callable:
+    """The path lengths as they were computed before the trees: each pair's path summed edge
+    by edge through the pair × edge incidence matrix of the shape source."""
+    graph = iep_geom.GeodesicGraph(shape, f)
+    patches = [graph.path_incidence(graph.patch(int(s), k)) for s in seeds]
+    coo = scipy.sparse.vstack(patches, "csr").tocoo()
+    indices = torch.from_numpy(np.vstack([coo.row, coo.col]).astype(np.int64))
+    matrix = torch.sparse_coo_tensor(indices, coo.data, coo.shape, check_invariants=True)
+    edges = torch.from_numpy(iep_geom.edges(f))
+
+    def paths(x: torch.Tensor) -> torch.Tensor:
+        lengths = (x[edges[:, 0]] - x[edges[:, 1]]).norm(dim=-1)
+        return torch.sparse.mm(matrix, lengths.unsqueeze(1)).squeeze(1)
+
+    return paths
+
+
+def test_the_trees_give_the_incidence_loss_and_gradient(bodies) -> None:
+    """Over the same top-ranked patches the trees give the incidence matrix's path lengths,
+    loss and gradients to float precision (shortest paths on these bodies are unique)."""
+    pose, shape, f = bodies
+    output = pose.clone().requires_grad_(True)  # another subject in another pose
+    graph = iep_geom.GeodesicGraph(shape[0].numpy(), f)
+    targets = geodesic_targets(graph, pose.numpy(), shape.numpy(), seeds=4, k=300)
+    ours = path_lengths(output, targets)
+    theirs = []
+    for b in range(len(shape)):
+        ranking = graph.distortion_ranking_pair(pose[b].numpy(), shape[b].numpy())
+        paths = incidence_paths(shape[b].numpy(), f, iep_geom.top_n(ranking, 4), 300)
+        theirs.append(paths(output[b]))
+        torch.testing.assert_close(targets.lengths[b], paths(shape[b]), rtol=1e-5, atol=1e-6)
+    theirs = torch.stack(theirs)
+    torch.testing.assert_close(ours, theirs, rtol=1e-5, atol=1e-6)
+    # The gradient of a linear functional of the paths: the same sums of edge gradients.
+    weights = torch.randn(ours.shape, generator=torch.Generator().manual_seed(0))
+    (ours_grad,) = torch.autograd.grad((weights * ours).sum(), output, retain_graph=True)
+    (theirs_grad,) = torch.autograd.grad((weights * theirs).sum(), output, retain_graph=True)
+    torch.testing.assert_close(ours_grad, theirs_grad, rtol=1e-4, atol=1e-4)
+    # The loss; its |·| may flip where a path's two sums differ in the last bit, so the
+    # gradients agree in norm, not everywhere.
+    loss = intrinsic_loss(output, targets)
+    geodesics = targets.lengths
+    before = ((theirs - geodesics).abs().mean(dim=1) / geodesics.mean(dim=1)).mean()
+    torch.testing.assert_close(loss, before, rtol=1e-5, atol=0)
+    (loss_grad,) = torch.autograd.grad(loss, output)
+    (before_grad,) = torch.autograd.grad(before, output)
+    assert float(loss) > 0.01
+    assert float((loss_grad - before_grad).norm() / before_grad.norm()) < 1e-2
+
+
+def test_the_path_lengths_gradient_matches_finite_differences(bodies) -> None:
+    pose, shape, f = bodies
+    graph = iep_geom.GeodesicGraph(shape[0].numpy(), f)
+    targets = geodesic_targets(graph, pose.numpy(), shape.numpy(), seeds=2, k=60)
+    weights = torch.randn(targets.lengths.shape, generator=torch.Generator().manual_seed(0))
+    x = pose.double().requires_grad_(True)
+    objective = lambda x: (weights * path_lengths(x.float(), targets)).sum().double()  # noqa: E731
+    (gradient,) = torch.autograd.grad(objective(x), x)
+    direction = torch.randn(
+        x.shape, generator=torch.Generator().manual_seed(1), dtype=torch.float64
+    )
+    h = 1e-3
+    with torch.no_grad():
+        numeric = (objective(x + h * direction) - objective(x - h * direction)) / (2 * h)
+    analytic = (gradient * direction).sum()
+    assert float(abs(numeric - analytic)) < 1e-2 * float(abs(analytic))
 
 
 def test_both_discriminators_learn_from_one_step(bodies) -> None:

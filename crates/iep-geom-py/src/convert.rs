@@ -6,7 +6,8 @@ use iep_geom::sprs::CsMat;
 use iep_geom::{Connectivity, GeomError, Mesh};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{
-    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLike1, PyArrayLike2,
+    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayLike1,
+    PyArrayLike2, PyArrayLike3,
 };
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -16,6 +17,12 @@ pub(crate) type Positions<'py> = PyArrayLike2<'py, f32, AllowTypeChange>;
 pub(crate) type Faces<'py> = PyArrayLike2<'py, i64, AllowTypeChange>;
 /// `(V float32[n,3], F int64[m,3])`.
 pub(crate) type MeshArrays<'py> = (Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<i64>>);
+/// Several poses of one topology, `[B, n, 3]`.
+pub(crate) type Poses<'py> = PyArrayLike3<'py, f32, AllowTypeChange>;
+/// Each pose's seeds, `[B, S]`.
+pub(crate) type SeedRows<'py> = PyArrayLike2<'py, i64, AllowTypeChange>;
+/// `(vertices int64[B,S,k], distances float32[B,S,k,k])`.
+pub(crate) type BatchPatches<'py> = (Bound<'py, PyArray3<i64>>, Bound<'py, PyArray4<f32>>);
 /// `(iterations int64[count], copies float32[count,n,3])`.
 pub(crate) type GroupArrays<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray3<f32>>);
 

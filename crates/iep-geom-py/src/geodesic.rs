@@ -1,8 +1,10 @@
 //! Geodesics: the `GeodesicGraph` class and its one-call forms.
 
-use iep_geom::{GeodesicGraph, Mesh};
-use numpy::ndarray::Array1;
+use iep_geom::glam::Vec3;
+use iep_geom::{GeodesicGraph, Mesh, PathTrees, regional_batch};
+use numpy::ndarray::{Array1, Array3, Array4};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
 
@@ -125,6 +127,71 @@ impl PyGeodesicGraph {
         PyList::new(py, items)
     }
 
+    /// patch_geodesics_batch(v, seeds, k=300) -> (int64[B,S,k], float32[B,S,k,k]): the
+    /// regional geodesics of B poses `v [B,n,3]` of this graph's topology around their seeds
+    /// `[B,S]`, every patch of every pose in one parallel call (the graph's links are shared:
+    /// a pose costs its link lengths, not a new graph).
+    #[pyo3(signature = (v, seeds, k = iep_geom::DEFAULT_PATCH_SIZE))]
+    fn patch_geodesics_batch<'py>(
+        &self,
+        py: Python<'py>,
+        v: Poses<'py>,
+        seeds: SeedRows<'py>,
+        k: usize,
+    ) -> PyResult<BatchPatches<'py>> {
+        let (graphs, seeds) = self.poses(&v, &seeds)?;
+        let (b, s) = (graphs.len(), seeds.first().map_or(0, Vec::len));
+        let patches = py
+            .detach(|| {
+                let meshes: Vec<_> = graphs
+                    .iter()
+                    .zip(&seeds)
+                    .map(|(g, s)| (g, &s[..]))
+                    .collect();
+                regional_batch(&meshes, k)
+            })
+            .map_err(to_py_err)?;
+        let mut vertices = Vec::with_capacity(b * s * k);
+        let mut distances = Vec::with_capacity(b * s * k * k);
+        for patch in patches.into_iter().flatten() {
+            vertices.extend(patch.vertices.iter().map(|&i| i64::from(i)));
+            distances.extend_from_slice(patch.distances.as_slice());
+        }
+        Ok((
+            Array3::from_shape_vec((b, s, k), vertices)
+                .expect("B × S × k")
+                .into_pyarray(py),
+            Array4::from_shape_vec((b, s, k, k), distances)
+                .expect("B × S × k × k")
+                .into_pyarray(py),
+        ))
+    }
+
+    /// path_trees(v, seeds, k=300) -> PathTrees: the shortest-path trees inside the patches
+    /// of B poses `v [B,n,3]` around their seeds `[B,S]` (what the intrinsic loss measures on
+    /// another mesh), all patches in parallel.
+    #[pyo3(signature = (v, seeds, k = iep_geom::DEFAULT_PATCH_SIZE))]
+    fn path_trees(
+        &self,
+        py: Python<'_>,
+        v: Poses<'_>,
+        seeds: SeedRows<'_>,
+        k: usize,
+    ) -> PyResult<PyPathTrees> {
+        let (graphs, seeds) = self.poses(&v, &seeds)?;
+        let trees = py
+            .detach(|| {
+                let meshes: Vec<_> = graphs
+                    .iter()
+                    .zip(&seeds)
+                    .map(|(g, s)| (g, &s[..]))
+                    .collect();
+                PathTrees::regional(&meshes, k)
+            })
+            .map_err(to_py_err)?;
+        Ok(PyPathTrees { trees })
+    }
+
     /// all_pairs(budget_bytes=2 GiB) -> float32[n,n]; ValueError over the budget.
     #[pyo3(signature = (budget_bytes = iep_geom::DEFAULT_ALL_PAIRS_BUDGET))]
     fn all_pairs<'py>(
@@ -155,11 +222,131 @@ impl PyGeodesicGraph {
 }
 
 impl PyGeodesicGraph {
+    /// The graph of each pose of `v` (`[B, n, 3]`), sharing this one's links, and each pose's
+    /// seeds (`[B, S]`).
+    fn poses(
+        &self,
+        v: &Poses<'_>,
+        seeds: &SeedRows<'_>,
+    ) -> PyResult<(Vec<GeodesicGraph>, Vec<Vec<u32>>)> {
+        let (v, seeds) = (v.as_array(), seeds.as_array());
+        let n = self.mesh.vertex_count();
+        if v.shape()[1..] != [n, 3] {
+            return Err(PyValueError::new_err(format!(
+                "v must have shape (B, {n}, 3) for this graph, got {:?}",
+                v.shape()
+            )));
+        }
+        if seeds.nrows() != v.shape()[0] {
+            return Err(PyValueError::new_err(format!(
+                "seeds must have one row a mesh: shape ({}, S), got {:?}",
+                v.shape()[0],
+                seeds.shape()
+            )));
+        }
+        let graphs = v
+            .outer_iter()
+            .map(|pose| {
+                let points: Vec<Vec3> = pose
+                    .rows()
+                    .into_iter()
+                    .map(|r| Vec3::new(r[0], r[1], r[2]))
+                    .collect();
+                self.graph.with_positions(&points).map_err(to_py_err)
+            })
+            .collect::<PyResult<_>>()?;
+        let seeds = seeds
+            .rows()
+            .into_iter()
+            .map(|row| {
+                row.iter()
+                    .map(|&s| {
+                        u32::try_from(s)
+                            .map_err(|_| PyValueError::new_err(format!("invalid seed {s}")))
+                    })
+                    .collect()
+            })
+            .collect::<PyResult<_>>()?;
+        Ok((graphs, seeds))
+    }
+
     /// Another pose of this mesh's topology, sharing it.
     fn pose(&self, v: &Positions<'_>, name: &str) -> PyResult<Mesh> {
         self.mesh
             .with_positions(positions(v, name)?)
             .map_err(to_py_err)
+    }
+}
+
+/// PathTrees: every pair's shortest path inside the patches of some meshes, as trees (from
+/// `GeodesicGraph.path_trees`). Pairs `(i, j)`, `i < j`, in `np.triu_indices(k, 1)` order,
+/// patch after patch, mesh after mesh; `links [L, 2]` are vertex pairs into the meshes'
+/// vertices concatenated (`v.reshape(-1, 3)` of the batch), patch after patch.
+/// `path_lengths(link_lengths [L]) -> [P]` measures the paths on other link lengths, and
+/// `backward(grad [P]) -> [L]` is its transpose (the gradient of `grad · path_lengths`).
+#[pyclass(name = "PathTrees", frozen)]
+pub(crate) struct PyPathTrees {
+    trees: PathTrees,
+}
+
+#[pymethods]
+impl PyPathTrees {
+    /// Number of pairs over all patches.
+    #[getter]
+    fn pair_count(&self) -> usize {
+        self.trees.pair_count()
+    }
+
+    /// int64[B+1]: where each mesh's pairs start, and the pair count.
+    #[getter]
+    fn mesh_pair_offsets<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        Array1::from_iter(self.trees.mesh_pair_offsets().iter().map(|&o| o as i64)).into_pyarray(py)
+    }
+
+    /// int64[L, 2]: every patch's links as vertex pairs, patch after patch.
+    #[getter]
+    fn links<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
+        pairs_array(py, self.trees.links())
+    }
+
+    /// float32[P]: each path's length on its own mesh (its geodesic inside the patch).
+    #[getter]
+    fn targets<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
+        Array1::from_vec(self.trees.targets().to_vec()).into_pyarray(py)
+    }
+
+    /// path_lengths(link_lengths float32[L]) -> float32[P]: each pair's path length when the
+    /// links have these lengths.
+    fn path_lengths<'py>(
+        &self,
+        py: Python<'py>,
+        link_lengths: PyArrayLike1<'py, f32, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let lengths = link_lengths.as_array();
+        let lengths = lengths
+            .as_slice()
+            .map_or_else(|| lengths.to_vec(), <[f32]>::to_vec);
+        let out = py
+            .detach(|| self.trees.path_lengths(&lengths))
+            .map_err(to_py_err)?;
+        Ok(Array1::from_vec(out).into_pyarray(py))
+    }
+
+    /// backward(grad float32[P]) -> float32[L]: the gradient of `Σ grad · path_lengths`
+    /// with respect to each link length.
+    fn backward<'py>(
+        &self,
+        py: Python<'py>,
+        grad: PyArrayLike1<'py, f32, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let grad = grad.as_array();
+        let grad = grad
+            .as_slice()
+            .map_or_else(|| grad.to_vec(), <[f32]>::to_vec);
+        let out = py
+            .detach(|| self.trees.backward(&grad))
+            .map_err(to_py_err)?;
+        Ok(Array1::from_vec(out).into_pyarray(py))
     }
 }
 

@@ -40,6 +40,7 @@ fn iep_geom_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
         TransferOptions::REFINE.position_weight,
     )?;
     m.add_class::<geodesic::PyGeodesicGraph>()?;
+    m.add_class::<geodesic::PyPathTrees>()?;
     m.add_class::<arap::PyArap>()?;
     m.add_function(wrap_pyfunction!(arap::correspondence_transfer, m)?)?;
     m.add_function(wrap_pyfunction!(functions::edge_length_error, m)?)?;

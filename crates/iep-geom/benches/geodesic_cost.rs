@@ -10,7 +10,8 @@ use std::time::Duration;
 use criterion::{Criterion, criterion_group, criterion_main};
 use iep_geom::{
     Connectivity, DEFAULT_ALL_PAIRS_BUDGET, DEFAULT_PATCH_SIZE, DEFAULT_SEEDS, GeodesicGraph, Mesh,
-    cotan_laplacian, distortion_ranking, load_mesh, mass_matrix, top_n, uniform_laplacian,
+    PathTrees, cotan_laplacian, distortion_ranking, load_mesh, mass_matrix, regional_batch, top_n,
+    uniform_laplacian,
 };
 use rand::SeedableRng;
 use rand::seq::index::sample;
@@ -81,5 +82,43 @@ fn laplacians(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, geodesics, laplacians);
+/// What the intrinsic loss costs a training iteration of batch 4 on the bundled body: the
+/// shortest-path trees of 4 × 300-vertex top-ranked patches of each of 4 meshes, then the
+/// paths measured on other link lengths (forward) and the gradient back (backward).
+fn intrinsic(c: &mut Criterion) {
+    let mesh = body();
+    let graph = GeodesicGraph::new(&mesh, Connectivity::Edges);
+    let seeds = top_n(&distortion_ranking(&mesh), DEFAULT_SEEDS);
+    let poses: Vec<GeodesicGraph> = (0..4)
+        .map(|_| graph.with_positions(mesh.positions()).unwrap())
+        .collect();
+    let batch: Vec<(&GeodesicGraph, &[u32])> = poses.iter().map(|g| (g, &seeds[..])).collect();
+    let mut group = c.benchmark_group("intrinsic");
+    group.bench_function("path_trees/1x4x300", |b| {
+        b.iter(|| PathTrees::regional(&batch[..1], DEFAULT_PATCH_SIZE).unwrap());
+    });
+    group.bench_function("path_trees/4x4x300", |b| {
+        b.iter(|| PathTrees::regional(&batch, DEFAULT_PATCH_SIZE).unwrap());
+    });
+    group.bench_function("regional_batch/4x4x300", |b| {
+        b.iter(|| regional_batch(&batch, DEFAULT_PATCH_SIZE).unwrap());
+    });
+    let trees = PathTrees::regional(&batch, DEFAULT_PATCH_SIZE).unwrap();
+    let (p, n) = (mesh.positions(), mesh.vertex_count() as u32);
+    let lengths: Vec<f32> = trees
+        .links()
+        .iter()
+        .map(|&[a, b]| p[(a % n) as usize].distance(p[(b % n) as usize]))
+        .collect();
+    group.bench_function("path_lengths/4x4x300", |b| {
+        b.iter(|| trees.path_lengths(&lengths).unwrap());
+    });
+    let grad = vec![1.0; trees.pair_count()];
+    group.bench_function("backward/4x4x300", |b| {
+        b.iter(|| trees.backward(&grad).unwrap());
+    });
+    group.finish();
+}
+
+criterion_group!(benches, geodesics, intrinsic, laplacians);
 criterion_main!(benches);

@@ -38,7 +38,7 @@ pub use arap::{Arap, Constraints, ShapeTransfer, TransferOptions, correspondence
 pub use error::{GeomError, MeshProblem, Result};
 pub use geodesic::{
     Connectivity, DEFAULT_ALL_PAIRS_BUDGET, DEFAULT_PATCH_SIZE, DistanceMatrix, GeodesicGraph,
-    Patch, PathIncidence, links,
+    Patch, PathIncidence, PathTrees, links, regional_batch,
 };
 pub use io::{load_mesh, load_points, save_mesh};
 pub use laplacian::{cotan_laplacian, cotan_weights, mass_matrix, uniform_laplacian};

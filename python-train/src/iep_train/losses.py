@@ -193,52 +193,73 @@ def extrinsic_generator_loss(
 
 @dataclass(frozen=True)
 class GeodesicTargets:
-    """For one shape source: the top-ranked patches' shortest paths (pair × edge incidence,
-    stacked over patches) and their geodesic lengths on the shape source."""
+    """For a batch of shape sources: the shortest-path trees of their top-ranked patches (every
+    pair's path inside its patch, from ``iep_geom``) and each path's length on its shape source."""
 
-    incidence: Tensor  # sparse [pairs, edges]
-    edges: Tensor  # [edges, 2]
-    lengths: Tensor  # [pairs]
+    trees: iep_geom.PathTrees
+    links: Tensor  # [L, 2], into the batch's vertices flattened to [B·N]
+    lengths: Tensor  # [B, P]
 
 
 def geodesic_targets(
-    output: np.ndarray,
-    shape: np.ndarray,
-    f: np.ndarray,
+    graph: iep_geom.GeodesicGraph,
+    outputs: np.ndarray,
+    shapes: np.ndarray,
     seeds: int = iep_geom.DEFAULT_SEEDS,
     k: int = iep_geom.DEFAULT_PATCH_SIZE,
     rng: np.random.Generator | None = None,
 ) -> GeodesicTargets:
-    """Re-ranks with ``distortion_ranking_pair(output, shape)``, takes the top ``seeds`` vertices
-    (or, given ``rng``, random ones: the paper's ablation), and builds their patches' path
-    incidence on the shape source (whose path lengths are the targets)."""
-    graph = iep_geom.GeodesicGraph(shape, f)
+    """Re-ranks each pair with ``distortion_ranking_pair(output, shape)``, takes the top
+    ``seeds`` vertices (or, given ``rng``, random ones: the paper's ablation), and builds their
+    patches' shortest-path trees on the shape sources ``[B, N, 3]`` (poses of ``graph``'s
+    topology), all patches of the batch in one parallel call."""
+    n = graph.vertex_count
     if rng is None:
-        top = iep_geom.top_n(graph.distortion_ranking_pair(output, shape), seeds)
+        top = [
+            iep_geom.top_n(graph.distortion_ranking_pair(o, s), seeds)
+            for o, s in zip(outputs, shapes, strict=True)
+        ]
     else:
-        top = rng.choice(len(shape), size=seeds, replace=False)
-    edges = iep_geom.edges(f)
-    edge_lengths = np.linalg.norm(shape[edges[:, 0]] - shape[edges[:, 1]], axis=1)
-    incidence = sp.vstack([graph.path_incidence(graph.patch(int(s), k)) for s in top], "csr")
-    rows = np.repeat(np.arange(incidence.shape[0]), np.diff(incidence.indptr))
-    matrix = torch.sparse_coo_tensor(  # CSR order is COO's coalesced order: no sort needed
-        torch.from_numpy(np.vstack([rows, incidence.indices]).astype(np.int64)),
-        torch.from_numpy(incidence.data),
-        incidence.shape,
-        is_coalesced=True,
-        check_invariants=False,
-    )
+        top = [rng.choice(n, size=seeds, replace=False) for _ in shapes]
+    trees = graph.path_trees(shapes, np.stack(top), k)
     return GeodesicTargets(
-        matrix,
-        torch.from_numpy(edges),
-        torch.from_numpy((incidence @ edge_lengths).astype(np.float32)),
+        trees,
+        torch.from_numpy(trees.links),
+        torch.from_numpy(trees.targets).view(len(shapes), -1),
     )
+
+
+class _PathLengths(torch.autograd.Function):
+    """Path lengths down the trees from the link lengths; the gradient back up them."""
+
+    @staticmethod
+    def forward(
+        ctx: torch.autograd.function.FunctionCtx, links: Tensor, trees: iep_geom.PathTrees
+    ) -> Tensor:
+        ctx.trees = trees  # type: ignore[attr-defined]
+        lengths = trees.path_lengths(links.detach().float().cpu().numpy())
+        return torch.from_numpy(lengths).to(links.device)
+
+    @staticmethod
+    def backward(ctx: torch.autograd.function.FunctionCtx, grad: Tensor) -> tuple[Tensor, None]:
+        trees: iep_geom.PathTrees = ctx.trees  # type: ignore[attr-defined]
+        links = trees.backward(grad.detach().float().contiguous().cpu().numpy())
+        return torch.from_numpy(links).to(grad.device), None
+
+
+def path_lengths(output: Tensor, targets: GeodesicTargets) -> Tensor:
+    """Each pair's path (the shape source's shortest path) measured on ``output [B, N, 3]``:
+    ``[B, P]``, differentiable."""
+    flat = output.reshape(-1, 3)
+    e = targets.links.to(output.device)
+    links = (flat[e[:, 0]] - flat[e[:, 1]]).norm(dim=-1)
+    return _PathLengths.apply(links, targets.trees).view_as(targets.lengths)
 
 
 def intrinsic_loss(output: Tensor, targets: GeodesicTargets) -> Tensor:
-    """Mean |path length on ``output [N, 3]`` − geodesic on the shape source| over every pair
-    of every patch, relative to the mean geodesic: 0 for an isometry of the shape source."""
-    e = targets.edges
-    lengths = (output[e[:, 0]] - output[e[:, 1]]).norm(dim=-1)
-    paths = torch.sparse.mm(targets.incidence, lengths.unsqueeze(1)).squeeze(1)
-    return (paths - targets.lengths).abs().mean() / targets.lengths.mean()
+    """Mean over the batch of: mean |path length on ``output [B, N, 3]`` − geodesic on the
+    shape source| over every pair of every patch, relative to the mean geodesic; 0 for an
+    isometry of each shape source."""
+    geodesics = targets.lengths.to(output.device)
+    error = (path_lengths(output, targets) - geodesics).abs().mean(dim=1)
+    return (error / geodesics.mean(dim=1)).mean()

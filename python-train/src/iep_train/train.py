@@ -83,6 +83,8 @@ class Trainer:
         self.batches = Batches(self.data, config, group.rank, group.device)
         self.operator = losses.smoothing_operator(self.batches.meshes_raw[0], self.batches.faces)
         self.operator = self.operator.to(group.device)
+        # The intrinsic loss's graph: built once, every shape source is a pose of it.
+        self.geodesic_graph = iep_geom.GeodesicGraph(self.batches.meshes_raw[0], self.batches.faces)
         if config.self_supervision:
             self.extremities = find_extremities(self.batches.meshes_raw[0], self.batches.faces)
         self.iteration = 0
@@ -261,23 +263,16 @@ class Trainer:
     def intrinsic(self, swap: Tensor, shape: Tensor) -> Tensor:
         """The regional geodesic loss of each swapped mesh against its shape source, on patches
         re-ranked from this iteration's output."""
-        c, faces = self.config, self.batches.faces
-        rng = None if c.adaptive_seeds else self.batches.rng
-        total = swap.new_zeros(())
-        for out, s in zip(swap, shape, strict=True):
-            targets = losses.geodesic_targets(
-                out.detach().cpu().numpy(),
-                s.cpu().numpy(),
-                faces,
-                seeds=c.intrinsic_seeds,
-                k=c.intrinsic_patch_size,
-                rng=rng,
-            )
-            targets = losses.GeodesicTargets(
-                *(t.to(swap.device) for t in (targets.incidence, targets.edges, targets.lengths))
-            )
-            total = total + losses.intrinsic_loss(out, targets)
-        return total / len(swap)
+        c = self.config
+        targets = losses.geodesic_targets(
+            self.geodesic_graph,
+            swap.detach().cpu().numpy(),
+            shape.cpu().numpy(),
+            seeds=c.intrinsic_seeds,
+            k=c.intrinsic_patch_size,
+            rng=None if c.adaptive_seeds else self.batches.rng,
+        )
+        return losses.intrinsic_loss(swap, targets)
 
     def supervised_step(self, pose: Tensor, shape: Tensor, truth: Tensor) -> dict[str, float]:
         n = self.nets

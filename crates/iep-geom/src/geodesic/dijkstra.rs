@@ -2,17 +2,20 @@
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
+use std::sync::Arc;
 
 use crate::topology::symmetric_rows;
 
 /// "No parent": the source, or a vertex not reached.
 pub(super) const NO_PARENT: u32 = u32::MAX;
 
-/// A compact weighted adjacency: the rows of `targets` / `weights` between `offsets`.
+/// A compact weighted adjacency: the rows of `targets` / `weights` between `offsets`. The
+/// structure is shared (`Arc`) between graphs that differ only in their weights (other poses
+/// of one topology).
 #[derive(Debug, Clone)]
 pub(super) struct Csr {
-    pub(super) offsets: Vec<u32>,
-    pub(super) targets: Vec<u32>,
+    pub(super) offsets: Arc<[u32]>,
+    pub(super) targets: Arc<[u32]>,
     pub(super) weights: Vec<f32>,
 }
 
@@ -20,8 +23,18 @@ impl Csr {
     /// A graph over `offsets` / `targets` / `weights`.
     pub(super) fn new(offsets: Vec<u32>, targets: Vec<u32>, weights: Vec<f32>) -> Self {
         Self {
-            offsets,
-            targets,
+            offsets: offsets.into(),
+            targets: targets.into(),
+            weights,
+        }
+    }
+
+    /// This graph's structure with other weights, one per entry.
+    pub(super) fn with_weights(&self, weights: Vec<f32>) -> Self {
+        debug_assert_eq!(weights.len(), self.targets.len());
+        Self {
+            offsets: Arc::clone(&self.offsets),
+            targets: Arc::clone(&self.targets),
             weights,
         }
     }

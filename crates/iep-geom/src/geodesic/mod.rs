@@ -10,12 +10,18 @@
 
 mod dijkstra;
 mod sweep;
+mod trees;
 
+pub use trees::PathTrees;
+
+use std::sync::Arc;
+
+use glam::Vec3;
 use rayon::prelude::*;
 use sprs::CsMat;
 
 use crate::error::{GeomError, Result};
-use crate::mesh::{Mesh, link_lengths};
+use crate::mesh::{Mesh, check_finite, link_lengths};
 use crate::topology::Topology;
 use dijkstra::{Csr, Dijkstra, NO_PARENT};
 
@@ -67,9 +73,10 @@ pub fn links(topology: &Topology, connectivity: Connectivity) -> Vec<[u32; 2]> {
 #[derive(Debug, Clone)]
 pub struct GeodesicGraph {
     graph: Csr,
+    /// The linked vertex pairs, in link (column) order; shared between poses.
+    links: Arc<[[u32; 2]]>,
     /// For each CSR entry, its link index (column of [`PathIncidence::matrix`]).
-    link_ids: Vec<u32>,
-    link_count: usize,
+    link_ids: Arc<[u32]>,
 }
 
 /// A square matrix of distances, row-major.
@@ -142,9 +149,47 @@ impl GeodesicGraph {
         let (graph, link_ids) = Csr::from_links(mesh.vertex_count(), &links, &lengths);
         Self {
             graph,
-            link_ids,
-            link_count: links.len(),
+            links: links.into(),
+            link_ids: link_ids.into(),
         }
+    }
+
+    /// The same graph over other positions of its vertices (another pose of the mesh's
+    /// topology): the links and the adjacency are shared, only the lengths are new, so a new
+    /// pose costs one pass over the links instead of a new graph.
+    ///
+    /// ```
+    /// use iep_geom::{Connectivity, GeodesicGraph, primitives};
+    /// let grid = primitives::grid(4, 4, 1.0);
+    /// let graph = GeodesicGraph::new(&grid, Connectivity::Edges);
+    /// let doubled: Vec<_> = grid.positions().iter().map(|&p| 2.0 * p).collect();
+    /// let bigger = graph.with_positions(&doubled).unwrap();
+    /// assert_eq!(bigger.single_source(0).unwrap()[4], 8.0);
+    /// assert!(graph.with_positions(&doubled[1..]).is_err());
+    /// ```
+    pub fn with_positions(&self, positions: &[Vec3]) -> Result<Self> {
+        if positions.len() != self.vertex_count() {
+            return Err(GeomError::TopologyMismatch(format!(
+                "{} positions given for a graph of {} vertices",
+                positions.len(),
+                self.vertex_count()
+            )));
+        }
+        check_finite(positions).map_err(|problem| GeomError::InvalidMesh {
+            origin: "positions".to_string(),
+            problem,
+        })?;
+        let lengths = link_lengths(positions, &self.links);
+        let weights = self
+            .link_ids
+            .iter()
+            .map(|&id| lengths[id as usize])
+            .collect();
+        Ok(Self {
+            graph: self.graph.with_weights(weights),
+            links: Arc::clone(&self.links),
+            link_ids: Arc::clone(&self.link_ids),
+        })
     }
 
     /// Number of vertices.
@@ -154,7 +199,12 @@ impl GeodesicGraph {
 
     /// Number of links (columns of [`PathIncidence::matrix`]).
     pub fn link_count(&self) -> usize {
-        self.link_count
+        self.links.len()
+    }
+
+    /// The linked vertex pairs, in link order (see [`links`]).
+    pub fn links(&self) -> &[[u32; 2]] {
+        &self.links
     }
 
     /// Distances from `source` to every vertex (`INFINITY` where unreachable).
@@ -212,25 +262,7 @@ impl GeodesicGraph {
     /// all-pairs distances inside the patch. Every patch's batches of sources run in one
     /// parallel loop.
     pub fn regional(&self, seeds: &[u32], k: usize) -> Result<Vec<Patch>> {
-        // Each `nearest` settles only k vertices: cheaper run here than handed to threads.
-        let patches: Vec<Vec<u32>> = seeds
-            .iter()
-            .map(|&seed| self.nearest(seed, k))
-            .collect::<Result<_>>()?;
-        let locals: Vec<LocalGraph> = patches
-            .iter()
-            .map(|patch| self.induced(patch))
-            .collect::<Result<_>>()?;
-        let graphs: Vec<&Csr> = locals.iter().map(|local| &local.graph).collect();
-        let matrices = sweep::all_pairs(&graphs);
-        Ok(patches
-            .into_iter()
-            .zip(matrices)
-            .map(|(vertices, distances)| Patch {
-                vertices,
-                distances,
-            })
-            .collect())
+        Ok(regional_batch(&[(self, seeds)], k)?.remove(0))
     }
 
     /// All-pairs distances over the whole mesh, batches of sources in parallel. Refuses with
@@ -304,7 +336,7 @@ impl GeodesicGraph {
             indices.extend(source.columns.into_iter().map(|c| c as usize));
         }
         let data = vec![1f32; indices.len()];
-        let matrix = CsMat::new((pairs.len(), self.link_count), indptr, indices, data);
+        let matrix = CsMat::new((pairs.len(), self.link_count()), indptr, indices, data);
         Ok(PathIncidence { pairs, matrix })
     }
 
@@ -352,6 +384,66 @@ impl GeodesicGraph {
             graph: Csr::new(offsets, targets, weights),
             link_ids,
         })
+    }
+}
+
+/// The regional geodesics of several meshes at once (each a graph, typically one pose of a
+/// shared topology from [`GeodesicGraph::with_positions`], and its seeds): `[b]` of the answer
+/// holds mesh `b`'s patches, as [`GeodesicGraph::regional`] gives them. Every patch of every
+/// mesh runs in one parallel loop.
+///
+/// ```
+/// use iep_geom::{Connectivity, GeodesicGraph, primitives, regional_batch};
+/// let sphere = primitives::icosphere(2);
+/// let graph = GeodesicGraph::new(&sphere, Connectivity::Edges);
+/// let bigger: Vec<_> = sphere.positions().iter().map(|&p| 3.0 * p).collect();
+/// let other = graph.with_positions(&bigger).unwrap();
+/// let patches = regional_batch(&[(&graph, &[0, 5]), (&other, &[0, 5])], 20).unwrap();
+/// let (small, large) = (&patches[0][1].distances, &patches[1][1].distances);
+/// assert!((large.get(0, 19) - 3.0 * small.get(0, 19)).abs() < 1e-5);
+/// ```
+pub fn regional_batch(meshes: &[(&GeodesicGraph, &[u32])], k: usize) -> Result<Vec<Vec<Patch>>> {
+    let found = nearest_batch(meshes, k)?;
+    let graphs: Vec<&Csr> = found
+        .iter()
+        .flatten()
+        .map(|(_, local)| &local.graph)
+        .collect();
+    let mut matrices = sweep::all_pairs(&graphs).into_iter();
+    Ok(found
+        .into_iter()
+        .map(|mesh| {
+            mesh.into_iter()
+                .map(|(vertices, _)| Patch {
+                    vertices,
+                    distances: matrices.next().unwrap(),
+                })
+                .collect()
+        })
+        .collect())
+}
+
+/// A patch's vertices and its induced graph.
+type FoundPatch = (Vec<u32>, LocalGraph);
+
+/// Each mesh's patches (the `k` vertices nearest each seed) and their induced graphs.
+fn nearest_batch(meshes: &[(&GeodesicGraph, &[u32])], k: usize) -> Result<Vec<Vec<FoundPatch>>> {
+    let nearest = |&(graph, seeds): &(&GeodesicGraph, &[u32])| {
+        seeds
+            .iter()
+            .map(|&seed| {
+                let vertices = graph.nearest(seed, k)?;
+                let local = graph.induced(&vertices)?;
+                Ok((vertices, local))
+            })
+            .collect::<Result<Vec<_>>>()
+    };
+    // Each `nearest` settles only k vertices: one mesh's few are cheaper run here than handed
+    // to threads.
+    if meshes.len() > 1 {
+        meshes.par_iter().map(nearest).collect()
+    } else {
+        meshes.iter().map(nearest).collect()
     }
 }
 

@@ -15,7 +15,7 @@
 use rayon::prelude::*;
 
 use super::DistanceMatrix;
-use super::dijkstra::{Csr, Dijkstra};
+use super::dijkstra::{Csr, Dijkstra, NO_PARENT};
 
 /// Sources per batch.
 const LANES: usize = 16;
@@ -23,35 +23,72 @@ const LANES: usize = 16;
 /// All-pairs distances of each graph (`INFINITY` where unreachable). Every batch of every
 /// graph runs in one flat parallel loop: one wake-up of the thread pool, however many graphs.
 pub(super) fn all_pairs(graphs: &[&Csr]) -> Vec<DistanceMatrix> {
+    run(graphs, false).into_iter().map(|(d, _)| d).collect()
+}
+
+/// [`all_pairs`], and for each source the CSR entry of every vertex's link to its parent in
+/// a shortest-path tree (row-major like the distances; [`NO_PARENT`] for the source, an
+/// unreached vertex, or one reached only through a zero-length link from a later vertex).
+/// The parent is a neighbour whose label plus the link equals the vertex's own, found in one
+/// more vectorised pass over the converged labels.
+pub(super) fn all_pairs_with_parents(graphs: &[&Csr]) -> Vec<(DistanceMatrix, Vec<u32>)> {
+    run(graphs, true)
+}
+
+fn run(graphs: &[&Csr], with_parents: bool) -> Vec<(DistanceMatrix, Vec<u32>)> {
     let sweeps: Vec<SweepGraph> = graphs.iter().map(|g| SweepGraph::new(g)).collect();
-    let mut matrices: Vec<DistanceMatrix> = sweeps
+    let mut results: Vec<(DistanceMatrix, Vec<u32>)> = sweeps
         .iter()
-        .map(|s| DistanceMatrix {
-            size: s.position.len(),
-            data: vec![f32::INFINITY; s.position.len() * s.position.len()],
+        .map(|s| {
+            let n = s.position.len();
+            let parents = if with_parents {
+                vec![NO_PARENT; n * n]
+            } else {
+                Vec::new()
+            };
+            (
+                DistanceMatrix {
+                    size: n,
+                    data: vec![f32::INFINITY; n * n],
+                },
+                parents,
+            )
         })
         .collect();
-    let mut batches: Vec<(&SweepGraph, usize, &mut [f32])> = Vec::new();
-    for (sweep, matrix) in sweeps.iter().zip(&mut matrices) {
+    let mut batches: Vec<(&SweepGraph, usize, &mut [f32], &mut [u32])> = Vec::new();
+    for (sweep, (matrix, parents)) in sweeps.iter().zip(&mut results) {
         let n = matrix.size;
         if n == 0 {
             continue;
         }
+        let mut parent_rows = parents.chunks_mut(LANES * n);
         for (batch, rows) in matrix.data.chunks_mut(LANES * n).enumerate() {
-            batches.push((sweep, batch * LANES, rows));
+            let parent_rows = parent_rows.next().unwrap_or_default();
+            batches.push((sweep, batch * LANES, rows, parent_rows));
         }
     }
-    batches.into_par_iter().for_each(|(sweep, first, rows)| {
-        let n = sweep.position.len();
-        let sources: Vec<u32> = (first as u32..(first + rows.len() / n) as u32).collect();
-        let labels = sweep.distances(&sources);
-        for (lane, row) in rows.chunks_mut(n).enumerate() {
-            for (out, &p) in row.iter_mut().zip(&sweep.position) {
-                *out = labels[p as usize][lane];
+    batches
+        .into_par_iter()
+        .for_each(|(sweep, first, rows, parent_rows)| {
+            let n = sweep.position.len();
+            let sources: Vec<u32> = (first as u32..(first + rows.len() / n) as u32).collect();
+            let labels = sweep.distances(&sources);
+            for (lane, row) in rows.chunks_mut(n).enumerate() {
+                for (out, &p) in row.iter_mut().zip(&sweep.position) {
+                    *out = labels[p as usize][lane];
+                }
             }
-        }
-    });
-    matrices
+            if !parent_rows.is_empty() {
+                let parents = sweep.parents(&labels);
+                for (lane, row) in parent_rows.chunks_mut(n).enumerate() {
+                    for (out, &p) in row.iter_mut().zip(&sweep.position) {
+                        *out = parents[p as usize][lane];
+                    }
+                    row[sources[lane] as usize] = NO_PARENT;
+                }
+            }
+        });
+    results
 }
 
 /// A graph renumbered in onion order for sweeping.
@@ -62,6 +99,8 @@ struct SweepGraph {
     /// Neighbours, as positions.
     targets: Vec<u32>,
     weights: Vec<f32>,
+    /// Each entry's index in the original graph's CSR.
+    slots: Vec<u32>,
 }
 
 impl SweepGraph {
@@ -81,11 +120,13 @@ impl SweepGraph {
         let mut offsets = Vec::with_capacity(n + 1);
         let mut targets = Vec::with_capacity(graph.targets.len());
         let mut weights = Vec::with_capacity(graph.targets.len());
+        let mut slots = Vec::with_capacity(graph.targets.len());
         offsets.push(0);
         for &v in &order {
             for slot in graph.range(v) {
                 targets.push(position[graph.targets[slot] as usize]);
                 weights.push(graph.weights[slot]);
+                slots.push(slot as u32);
             }
             offsets.push(targets.len() as u32);
         }
@@ -94,6 +135,7 @@ impl SweepGraph {
             offsets,
             targets,
             weights,
+            slots,
         }
     }
 
@@ -121,6 +163,30 @@ impl SweepGraph {
                 return labels;
             }
         }
+    }
+
+    /// For each position and lane, the original CSR entry of a link to a neighbour whose
+    /// converged label plus the link equals the position's own (through a zero-length link,
+    /// only a neighbour earlier in the sweep order, so that no two hang from each other).
+    fn parents(&self, labels: &[[f32; LANES]]) -> Vec<[u32; LANES]> {
+        let mut parents = vec![[NO_PARENT; LANES]; labels.len()];
+        for (p, (mine, best)) in labels.iter().zip(&mut parents).enumerate() {
+            let range = self.range(p);
+            for ((&q, &w), &slot) in self.targets[range.clone()]
+                .iter()
+                .zip(&self.weights[range.clone()])
+                .zip(&self.slots[range])
+            {
+                let allowed = w > 0.0 || (q as usize) < p;
+                let via = labels[q as usize];
+                for lane in 0..LANES {
+                    let tight =
+                        allowed & (via[lane] + w == mine[lane]) & (mine[lane] < f32::INFINITY);
+                    best[lane] = if tight { slot } else { best[lane] };
+                }
+            }
+        }
+        parents
     }
 
     /// One Gauss–Seidel pass in `order` over the dirty vertices: each label becomes the
