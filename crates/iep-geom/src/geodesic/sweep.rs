@@ -7,7 +7,7 @@
 //! shortest-path distance. Only vertices with a neighbour whose label fell are looked at.
 //!
 //! This has no queue and no data-dependent branch in the inner loop, which runs over the
-//! sixteen sources at once and vectorises. On the bundled body it computes a 300-vertex
+//! [`LANES`] sources at once and vectorises. On the bundled body it computes a 300-vertex
 //! patch about 3.5× faster than one Dijkstra per source, and global all-pairs about 2.5×
 //! faster (README). Shortest paths on a mesh are nearly straight, so a batch converges in
 //! 4–7 passes.
@@ -18,77 +18,112 @@ use super::DistanceMatrix;
 use super::dijkstra::{Csr, Dijkstra, NO_PARENT};
 
 /// Sources per batch.
-const LANES: usize = 16;
+pub(super) const LANES: usize = 32;
 
-/// All-pairs distances of each graph (`INFINITY` where unreachable). Every batch of every
-/// graph runs in one flat parallel loop: one wake-up of the thread pool, however many graphs.
-pub(super) fn all_pairs(graphs: &[&Csr]) -> Vec<DistanceMatrix> {
-    run(graphs, false).into_iter().map(|(d, _)| d).collect()
+/// The converged sweep of one batch: the distances (and, if asked for, the parents) of up to
+/// [`LANES`] consecutive sources of one graph.
+pub(super) struct Converged<'a> {
+    sweep: &'a SweepGraph,
+    /// Which graph, and its first source.
+    pub(super) graph: usize,
+    pub(super) first: usize,
+    labels: Vec<[f32; LANES]>,
+    parents: Vec<[u32; LANES]>,
 }
 
-/// [`all_pairs`], and for each source the CSR entry of every vertex's link to its parent in
-/// a shortest-path tree (row-major like the distances; [`NO_PARENT`] for the source, an
-/// unreached vertex, or one reached only through a zero-length link from a later vertex).
-/// The parent is a neighbour whose label plus the link equals the vertex's own, found in one
-/// more vectorised pass over the converged labels.
-pub(super) fn all_pairs_with_parents(graphs: &[&Csr]) -> Vec<(DistanceMatrix, Vec<u32>)> {
-    run(graphs, true)
+impl Converged<'_> {
+    /// Number of sources in the batch.
+    pub(super) fn count(&self) -> usize {
+        LANES.min(self.sweep.position.len() - self.first)
+    }
+
+    /// Source `first + lane`'s distance to every vertex (`INFINITY` where unreachable).
+    pub(super) fn distances_into(&self, lane: usize, out: &mut [f32]) {
+        for (out, &p) in out.iter_mut().zip(&self.sweep.position) {
+            *out = self.labels[p as usize][lane];
+        }
+    }
+
+    /// Source `first + lane`'s parent entries: for every vertex the CSR entry (of the
+    /// original graph) of its link to its parent in a shortest-path tree; [`NO_PARENT`] for
+    /// the source, an unreached vertex, or one reached only through a zero-length link from a
+    /// later vertex. The parent is a neighbour whose label plus the link equals the vertex's
+    /// own. Only for [`each_batch`] with parents.
+    pub(super) fn parents_into(&self, lane: usize, out: &mut [u32]) {
+        for (out, &p) in out.iter_mut().zip(&self.sweep.position) {
+            *out = self.parents[p as usize][lane];
+        }
+        out[self.first + lane] = NO_PARENT;
+    }
 }
 
-fn run(graphs: &[&Csr], with_parents: bool) -> Vec<(DistanceMatrix, Vec<u32>)> {
+/// Number of batches of a graph of `n` vertices.
+pub(super) fn batch_count(n: usize) -> usize {
+    n.div_ceil(LANES)
+}
+
+/// Sweeps every batch of every graph in one flat parallel loop (one wake-up of the thread
+/// pool, however many graphs) and hands each converged batch to `each` with its own output,
+/// `outputs` holding one per batch, graph after graph ([`batch_count`] each).
+pub(super) fn each_batch<T: Send>(
+    graphs: &[&Csr],
+    with_parents: bool,
+    outputs: Vec<T>,
+    each: impl Fn(&Converged<'_>, T) + Sync,
+) {
     let sweeps: Vec<SweepGraph> = graphs.iter().map(|g| SweepGraph::new(g)).collect();
-    let mut results: Vec<(DistanceMatrix, Vec<u32>)> = sweeps
+    let jobs: Vec<(usize, usize)> = sweeps
         .iter()
-        .map(|s| {
-            let n = s.position.len();
+        .enumerate()
+        .flat_map(|(g, s)| (0..batch_count(s.position.len())).map(move |b| (g, b * LANES)))
+        .collect();
+    assert_eq!(jobs.len(), outputs.len(), "one output a batch");
+    jobs.into_par_iter()
+        .zip(outputs)
+        .for_each(|((graph, first), output)| {
+            let sweep = &sweeps[graph];
+            let n = sweep.position.len();
+            let sources: Vec<u32> = (first as u32..(first + LANES).min(n) as u32).collect();
+            let labels = sweep.distances(&sources);
             let parents = if with_parents {
-                vec![NO_PARENT; n * n]
+                sweep.parents(&labels)
             } else {
                 Vec::new()
             };
-            (
-                DistanceMatrix {
-                    size: n,
-                    data: vec![f32::INFINITY; n * n],
-                },
+            let batch = Converged {
+                sweep,
+                graph,
+                first,
+                labels,
                 parents,
-            )
+            };
+            each(&batch, output);
+        });
+}
+
+/// All-pairs distances of each graph (`INFINITY` where unreachable), row-major.
+pub(super) fn all_pairs(graphs: &[&Csr]) -> Vec<DistanceMatrix> {
+    let mut matrices: Vec<DistanceMatrix> = graphs
+        .iter()
+        .map(|g| {
+            let n = g.vertex_count();
+            DistanceMatrix {
+                size: n,
+                data: vec![f32::INFINITY; n * n],
+            }
         })
         .collect();
-    let mut batches: Vec<(&SweepGraph, usize, &mut [f32], &mut [u32])> = Vec::new();
-    for (sweep, (matrix, parents)) in sweeps.iter().zip(&mut results) {
-        let n = matrix.size;
-        if n == 0 {
-            continue;
+    let rows: Vec<&mut [f32]> = matrices
+        .iter_mut()
+        .flat_map(|m| m.data.chunks_mut(LANES * m.size.max(1)))
+        .collect();
+    each_batch(graphs, false, rows, |batch, rows| {
+        let n = rows.len() / batch.count();
+        for (lane, row) in rows.chunks_mut(n).enumerate() {
+            batch.distances_into(lane, row);
         }
-        let mut parent_rows = parents.chunks_mut(LANES * n);
-        for (batch, rows) in matrix.data.chunks_mut(LANES * n).enumerate() {
-            let parent_rows = parent_rows.next().unwrap_or_default();
-            batches.push((sweep, batch * LANES, rows, parent_rows));
-        }
-    }
-    batches
-        .into_par_iter()
-        .for_each(|(sweep, first, rows, parent_rows)| {
-            let n = sweep.position.len();
-            let sources: Vec<u32> = (first as u32..(first + rows.len() / n) as u32).collect();
-            let labels = sweep.distances(&sources);
-            for (lane, row) in rows.chunks_mut(n).enumerate() {
-                for (out, &p) in row.iter_mut().zip(&sweep.position) {
-                    *out = labels[p as usize][lane];
-                }
-            }
-            if !parent_rows.is_empty() {
-                let parents = sweep.parents(&labels);
-                for (lane, row) in parent_rows.chunks_mut(n).enumerate() {
-                    for (out, &p) in row.iter_mut().zip(&sweep.position) {
-                        *out = parents[p as usize][lane];
-                    }
-                    row[sources[lane] as usize] = NO_PARENT;
-                }
-            }
-        });
-    results
+    });
+    matrices
 }
 
 /// A graph renumbered in onion order for sweeping.
@@ -169,22 +204,35 @@ impl SweepGraph {
     /// converged label plus the link equals the position's own (through a zero-length link,
     /// only a neighbour earlier in the sweep order, so that no two hang from each other).
     fn parents(&self, labels: &[[f32; LANES]]) -> Vec<[u32; LANES]> {
-        let mut parents = vec![[NO_PARENT; LANES]; labels.len()];
-        for (p, (mine, best)) in labels.iter().zip(&mut parents).enumerate() {
+        let mut parents = Vec::with_capacity(labels.len());
+        for (p, &mine) in labels.iter().enumerate() {
+            // Local arrays, so that the lanes vectorise.
+            let mut best = [NO_PARENT; LANES];
             let range = self.range(p);
             for ((&q, &w), &slot) in self.targets[range.clone()]
                 .iter()
                 .zip(&self.weights[range.clone()])
                 .zip(&self.slots[range])
             {
-                let allowed = w > 0.0 || (q as usize) < p;
-                let via = labels[q as usize];
+                if w == 0.0 && q as usize > p {
+                    continue;
+                }
+                let via = &labels[q as usize];
                 for lane in 0..LANES {
-                    let tight =
-                        allowed & (via[lane] + w == mine[lane]) & (mine[lane] < f32::INFINITY);
-                    best[lane] = if tight { slot } else { best[lane] };
+                    best[lane] = if via[lane] + w == mine[lane] {
+                        slot
+                    } else {
+                        best[lane]
+                    };
                 }
             }
+            // An unreached vertex's infinite label is "tight" with every unreached neighbour.
+            for lane in 0..LANES {
+                if mine[lane] == f32::INFINITY {
+                    best[lane] = NO_PARENT;
+                }
+            }
+            parents.push(best);
         }
         parents
     }

@@ -8,17 +8,16 @@
 //! and their gradient with respect to the link lengths accumulates back up it: time linear in
 //! the patch per source.
 //!
-//! The trees come from the same distances as [`GeodesicGraph::patch_geodesics`]: each vertex
-//! hangs from the first neighbour, in breadth-first order from the source, whose label plus the
-//! link equals its own (an exact `f32` equality, since the labels were made by that very sum).
-//! Where shortest paths are unique that neighbour is the one Dijkstra records; at a tie it may
-//! be another neighbour of the same distance.
+//! The trees come from the same sweeps as [`GeodesicGraph::patch_geodesics`]: each vertex
+//! hangs from a neighbour whose label plus the link equals its own (an exact `f32` equality,
+//! since the labels were made by that very sum). Where shortest paths are unique that
+//! neighbour is the one Dijkstra records; at a tie it may be another of the same distance.
 
 use rayon::prelude::*;
 
 use super::dijkstra::{Csr, NO_PARENT};
 use super::sweep;
-use super::{DistanceMatrix, GeodesicGraph, LocalGraph};
+use super::{GeodesicGraph, LocalGraph};
 use crate::error::{GeomError, Result};
 
 /// The shortest-path tree of every vertex of every patch of some meshes, inside each patch.
@@ -64,9 +63,19 @@ struct PatchTrees {
     size: usize,
     /// This patch's slice of the links and of the pairs.
     at: Slices,
-    /// `steps[step_offsets[s]..step_offsets[s + 1]]` is source `s`'s tree, breadth first.
-    step_offsets: Vec<u32>,
+    /// The trees of each sweep batch of sources, as that batch made them.
+    batches: Vec<BatchTrees>,
+}
+
+/// The trees of one batch of consecutive sources, and their pairs' lengths on the patch.
+#[derive(Debug, Clone, Default)]
+struct BatchTrees {
+    /// `steps[offsets[i]..offsets[i + 1]]` is the batch's `i`-th source's tree, parents
+    /// before children.
+    offsets: Vec<u32>,
     steps: Vec<Step>,
+    /// Each source's pairs `(source, j > source)`: their distances on the patch.
+    targets: Vec<f32>,
 }
 
 /// Where a patch's links and pairs sit among all patches'.
@@ -77,13 +86,17 @@ struct Slices {
     first_pair: usize,
 }
 
-/// A vertex of a tree, the vertex it hangs from and the link between them (patch-local).
+/// A vertex of a tree, the vertex it hangs from and the link between them (patch-local:
+/// [`MAX_PATCH`] bounds both, so that a step is six bytes).
 #[derive(Debug, Clone, Copy)]
 struct Step {
-    vertex: u32,
-    parent: u32,
-    link: u32,
+    vertex: u16,
+    parent: u16,
+    link: u16,
 }
+
+/// The most vertices, and links, a patch of [`PathTrees`] may have.
+pub const MAX_PATCH: usize = 1 << 16;
 
 impl GeodesicGraph {
     /// The shortest-path trees inside each of `patches` (lists of vertices, as from
@@ -131,12 +144,19 @@ impl PathTrees {
             let mut pairs = *mesh_pairs.last().unwrap();
             for local in patches {
                 let (patch_links, slot_links) = local_links(&local.link_ids);
+                let size = local.graph.vertex_count();
+                if size > MAX_PATCH || patch_links.len() > MAX_PATCH {
+                    return Err(GeomError::InvalidArgument(format!(
+                        "path trees take patches of at most {MAX_PATCH} vertices and links; \
+                         one has {size} vertices and {} links",
+                        patch_links.len()
+                    )));
+                }
                 let first_link = links.len();
                 links.extend(patch_links.iter().map(|&id| {
                     let [a, b] = graph.links()[id as usize];
                     [a + vertex_offset, b + vertex_offset]
                 }));
-                let size = local.graph.vertex_count();
                 locals.push((local.graph, slot_links, first_link, pairs));
                 pairs += size * size.saturating_sub(1) / 2;
             }
@@ -144,40 +164,42 @@ impl PathTrees {
             vertex_offset += graph.vertex_count() as u32;
         }
         let graphs: Vec<&Csr> = locals.iter().map(|(graph, ..)| graph).collect();
-        let distances = sweep::all_pairs_with_parents(&graphs);
-        let patches: Vec<PatchTrees> = locals
-            .par_iter()
-            .zip(&distances)
-            .enumerate()
-            .map(
-                |(p, ((graph, slot_links, first_link, first_pair), (d, parents)))| {
-                    let next_link = locals.get(p + 1).map_or(links.len(), |l| l.2);
-                    let (first_link, first_pair) = (*first_link, *first_pair);
-                    let slices = Slices {
-                        first_link,
-                        link_count: next_link - first_link,
-                        first_pair,
-                    };
-                    PatchTrees::new(graph, slot_links, d, parents, slices)
-                },
-            )
+        let mut batches: Vec<Vec<BatchTrees>> = graphs
+            .iter()
+            .map(|g| vec![BatchTrees::default(); sweep::batch_count(g.vertex_count())])
             .collect();
-        // Each path's length on its own mesh: the patch graphs' own link lengths.
-        let mut own_lengths = vec![0f32; links.len()];
-        for (patch, (graph, slot_links, ..)) in patches.iter().zip(&locals) {
-            let lengths = &mut own_lengths[patch.at.first_link..][..patch.at.link_count];
-            for (&link, &w) in slot_links.iter().zip(&graph.weights) {
-                lengths[link as usize] = w;
-            }
-        }
-        let mut trees = Self {
+        let outputs: Vec<&mut BatchTrees> = batches.iter_mut().flatten().collect();
+        sweep::each_batch(&graphs, true, outputs, |batch, out| {
+            let (graph, slot_links, ..) = &locals[batch.graph];
+            *out = BatchTrees::new(graph, slot_links, batch);
+        });
+        let mut targets = Vec::with_capacity(*mesh_pairs.last().unwrap());
+        let patches = locals
+            .iter()
+            .zip(batches)
+            .enumerate()
+            .map(|(p, ((graph, _, first_link, first_pair), batches))| {
+                for batch in &batches {
+                    targets.extend_from_slice(&batch.targets);
+                }
+                let next_link = locals.get(p + 1).map_or(links.len(), |l| l.2);
+                PatchTrees {
+                    size: graph.vertex_count(),
+                    at: Slices {
+                        first_link: *first_link,
+                        link_count: next_link - first_link,
+                        first_pair: *first_pair,
+                    },
+                    batches,
+                }
+            })
+            .collect();
+        Ok(Self {
             patches,
             links,
-            targets: Vec::new(),
+            targets,
             mesh_pairs,
-        };
-        trees.targets = trees.path_lengths(&own_lengths)?;
-        Ok(trees)
+        })
     }
 
     /// Number of pairs over all patches.
@@ -243,36 +265,53 @@ impl PathTrees {
     }
 }
 
-impl PatchTrees {
-    /// The trees of a patch's graph from its all-pairs distances `d` and each source's
-    /// parent entries (see [`sweep::all_pairs_with_parents`]).
-    fn new(
-        graph: &Csr,
-        slot_links: &[u32],
-        d: &DistanceMatrix,
-        parents: &[u32],
-        at: Slices,
-    ) -> Self {
+impl BatchTrees {
+    /// The trees of a batch of sources from their converged sweep.
+    fn new(graph: &Csr, slot_links: &[u32], batch: &sweep::Converged<'_>) -> Self {
         let size = graph.vertex_count();
-        let mut step_offsets = Vec::with_capacity(size + 1);
-        let mut steps = Vec::with_capacity(size * size.saturating_sub(1));
-        let mut scratch = TreeScratch::new(size);
-        step_offsets.push(0);
-        for (source, row) in parents.chunks(size.max(1)).take(size).enumerate() {
-            if !scratch.parents(graph, source, d.row(source), row) {
-                scratch.parents_breadth_first(graph, source, d.row(source));
+        let mut out = Self {
+            offsets: vec![0],
+            steps: Vec::with_capacity(batch.count() * size.saturating_sub(1)),
+            targets: Vec::new(),
+        };
+        let mut scratch = TreeScratch::new(graph);
+        let mut dist = vec![0f32; size];
+        let mut row = vec![NO_PARENT; size];
+        for lane in 0..batch.count() {
+            let source = batch.first + lane;
+            batch.distances_into(lane, &mut dist);
+            batch.parents_into(lane, &mut row);
+            let ordered = scratch.parents(graph, slot_links, source, &dist, &row)
+                && scratch.order_by_distance(source, &dist);
+            if !ordered {
+                scratch.parents_breadth_first(graph, slot_links, source, &dist);
             }
-            scratch.push_steps(source, slot_links, &mut steps);
-            step_offsets.push(steps.len() as u32);
+            scratch.keep_paths_beyond(source);
+            out.steps.extend(
+                scratch.order[1..]
+                    .iter()
+                    .filter(|&&v| scratch.needed[v as usize])
+                    .map(|&v| Step {
+                        vertex: v as u16,
+                        parent: scratch.parent[v as usize] as u16,
+                        link: scratch.link[v as usize] as u16,
+                    }),
+            );
+            out.offsets.push(out.steps.len() as u32);
+            // Each path's length on its own mesh is its distance: every label is its
+            // parent's plus the link, the very sum the trees repeat; a pair with no path
+            // inside the patch measures 0, as on any other mesh.
+            out.targets.extend(
+                dist[source + 1..]
+                    .iter()
+                    .map(|&d| if d.is_finite() { d } else { 0.0 }),
+            );
         }
-        Self {
-            size,
-            at,
-            step_offsets,
-            steps,
-        }
+        out
     }
+}
 
+impl PatchTrees {
     fn pair_count(&self) -> usize {
         self.size * self.size.saturating_sub(1) / 2
     }
@@ -282,7 +321,9 @@ impl PatchTrees {
     }
 
     fn tree(&self, source: usize) -> &[Step] {
-        &self.steps[self.step_offsets[source] as usize..self.step_offsets[source + 1] as usize]
+        let batch = &self.batches[source / sweep::LANES];
+        let i = source % sweep::LANES;
+        &batch.steps[batch.offsets[i] as usize..batch.offsets[i + 1] as usize]
     }
 
     /// Path lengths down each source's tree; `out` holds this patch's pairs.
@@ -292,8 +333,8 @@ impl PatchTrees {
         for source in 0..self.size {
             dist.fill(0.0);
             for step in self.tree(source) {
-                dist[step.vertex as usize] =
-                    dist[step.parent as usize] + link_lengths[step.link as usize];
+                dist[usize::from(step.vertex)] =
+                    dist[usize::from(step.parent)] + link_lengths[usize::from(step.link)];
             }
             let (row, tail) = rest.split_at_mut(self.size - source - 1);
             row.copy_from_slice(&dist[source + 1..]);
@@ -311,58 +352,128 @@ impl PatchTrees {
             g[..=source].fill(0.0);
             g[source + 1..].copy_from_slice(row);
             for step in self.tree(source).iter().rev() {
-                let below = g[step.vertex as usize];
-                out[step.link as usize] += below;
-                g[step.parent as usize] += below;
+                let below = g[usize::from(step.vertex)];
+                out[usize::from(step.link)] += below;
+                g[usize::from(step.parent)] += below;
             }
         }
     }
 }
 
-/// One source's tree under construction: each vertex's parent entry, then an order in which
-/// parents come before their children.
+/// One source's tree under construction: each vertex's parent and link, then an order in
+/// which parents come before their children.
+///
+/// The order comes from a counting sort of the distances into buckets half as wide as the
+/// patch's shortest link: a child is at least one link further than its parent, so at least
+/// two buckets on, and within a bucket no vertex hangs from another. Where that fails (a
+/// zero-length link, or far more buckets than vertices) a breadth-first search over tight
+/// links gives parents and order at once.
 struct TreeScratch {
-    /// A CSR entry of the link between the vertex and its parent, or [`NO_PARENT`].
-    parent_slot: Vec<u32>,
+    /// Each vertex's parent, or [`NO_PARENT`], and the patch-local link to it.
     parent: Vec<u32>,
-    /// Children of each vertex, counted then filled (CSR).
-    child_offsets: Vec<u32>,
-    children: Vec<u32>,
+    link: Vec<u32>,
+    /// `1 / bucket width`, or 0 where the patch has a zero-length link.
+    buckets_per_length: f32,
+    bucket_starts: Vec<u32>,
+    /// The reached vertices, the source first, parents before children.
     order: Vec<u32>,
+    /// Whether a vertex lies on the path to a vertex after the source (in patch order).
+    needed: Vec<bool>,
 }
 
 impl TreeScratch {
-    fn new(size: usize) -> Self {
+    fn new(graph: &Csr) -> Self {
+        let size = graph.vertex_count();
+        let shortest = graph.weights.iter().copied().fold(f32::INFINITY, f32::min);
         Self {
-            parent_slot: vec![NO_PARENT; size],
             parent: vec![NO_PARENT; size],
-            child_offsets: vec![0; size + 2],
-            children: vec![0; size],
+            link: vec![0; size],
+            buckets_per_length: if shortest > 0.0 { 2.0 / shortest } else { 0.0 },
+            bucket_starts: Vec::new(),
             order: Vec::with_capacity(size),
+            needed: vec![false; size],
         }
     }
 
-    /// Takes each vertex's parent entry from the sweep's `row`; false where a reached vertex
-    /// has none (reached only through a zero-length link from a later vertex), for
-    /// [`TreeScratch::parents_breadth_first`] to settle.
-    fn parents(&mut self, graph: &Csr, source: usize, dist: &[f32], row: &[u32]) -> bool {
+    /// Takes each vertex's parent from the sweep's `row` of parent entries; false where a
+    /// reached vertex has none (reached only through a zero-length link from a later
+    /// vertex), for [`TreeScratch::parents_breadth_first`] to settle.
+    fn parents(
+        &mut self,
+        graph: &Csr,
+        slot_links: &[u32],
+        source: usize,
+        dist: &[f32],
+        row: &[u32],
+    ) -> bool {
         let mut complete = true;
         for (v, (&slot, &dv)) in row.iter().zip(dist).enumerate() {
-            complete &= slot != NO_PARENT || v == source || dv.is_infinite();
-            self.parent_slot[v] = slot;
-            self.parent[v] = if slot == NO_PARENT {
-                NO_PARENT
+            if slot == NO_PARENT {
+                complete &= v == source || dv.is_infinite();
+                self.parent[v] = NO_PARENT;
             } else {
-                graph.targets[slot as usize]
-            };
+                self.parent[v] = graph.targets[slot as usize];
+                self.link[v] = slot_links[slot as usize];
+            }
         }
         complete
     }
 
-    /// The parents by a breadth-first search over tight links from `source`: exact with
-    /// zero-length links too, but branchy and several times slower than the sweep's.
-    fn parents_breadth_first(&mut self, graph: &Csr, source: usize, dist: &[f32]) {
-        self.parent_slot.fill(NO_PARENT);
+    /// Orders the reached vertices by distance bucket (see [`TreeScratch`]); false where the
+    /// buckets cannot be used.
+    fn order_by_distance(&mut self, source: usize, dist: &[f32]) -> bool {
+        let far = dist
+            .iter()
+            .copied()
+            .filter(|d| d.is_finite())
+            .fold(0.0, f32::max);
+        let buckets = (far * self.buckets_per_length) as usize + 1;
+        if self.buckets_per_length == 0.0 || buckets > 8 * dist.len() + 64 {
+            return false;
+        }
+        let bucket = |d: f32| (d * self.buckets_per_length) as usize;
+        self.bucket_starts.clear();
+        self.bucket_starts.resize(buckets + 1, 0);
+        for &d in dist.iter().filter(|d| d.is_finite()) {
+            self.bucket_starts[bucket(d) + 1] += 1;
+        }
+        let mut total = 0;
+        for start in &mut self.bucket_starts {
+            total += *start;
+            *start = total;
+        }
+        self.order.clear();
+        self.order.resize(total as usize, 0);
+        for (v, &d) in dist.iter().enumerate().filter(|(_, d)| d.is_finite()) {
+            let at = &mut self.bucket_starts[bucket(d)];
+            self.order[*at as usize] = v as u32;
+            *at += 1;
+        }
+        debug_assert_eq!(self.order[0] as usize, source);
+        true
+    }
+
+    /// Marks the vertices the pairs `(source, j > source)` need: each `j` and the vertices on
+    /// its path. Only their steps are kept, which halves the trees on average.
+    fn keep_paths_beyond(&mut self, source: usize) {
+        for (v, needed) in self.needed.iter_mut().enumerate() {
+            *needed = v > source;
+        }
+        for &v in self.order[1..].iter().rev() {
+            let parent = self.parent[v as usize] as usize;
+            self.needed[parent] |= self.needed[v as usize];
+        }
+    }
+
+    /// Parents and order by a breadth-first search over tight links from `source`: exact
+    /// with zero-length links too, but branchy and several times slower.
+    fn parents_breadth_first(
+        &mut self,
+        graph: &Csr,
+        slot_links: &[u32],
+        source: usize,
+        dist: &[f32],
+    ) {
         self.parent.fill(NO_PARENT);
         self.order.clear();
         self.order.push(source as u32);
@@ -370,51 +481,13 @@ impl TreeScratch {
         while let Some(&u) = self.order.get(next) {
             next += 1;
             for slot in graph.range(u) {
-                let v = graph.targets[slot];
-                let tight = dist[u as usize] + graph.weights[slot] == dist[v as usize];
-                if tight && v as usize != source && self.parent[v as usize] == NO_PARENT {
-                    self.parent[v as usize] = u;
-                    self.parent_slot[v as usize] = slot as u32;
-                    self.order.push(v);
+                let v = graph.targets[slot] as usize;
+                let tight = dist[u as usize] + graph.weights[slot] == dist[v];
+                if tight && v != source && self.parent[v] == NO_PARENT {
+                    self.parent[v] = u;
+                    self.link[v] = slot_links[slot];
+                    self.order.push(v as u32);
                 }
-            }
-        }
-    }
-
-    /// Appends the tree's steps, parents before children, from the parents found.
-    fn push_steps(&mut self, source: usize, slot_links: &[u32], steps: &mut Vec<Step>) {
-        let size = self.parent.len();
-        // Children grouped by parent (counting sort), then breadth first from the source.
-        self.child_offsets.fill(0);
-        for &p in &self.parent {
-            if p != NO_PARENT {
-                self.child_offsets[p as usize + 2] += 1;
-            }
-        }
-        for v in 2..size + 2 {
-            self.child_offsets[v] += self.child_offsets[v - 1];
-        }
-        for (v, &p) in self.parent.iter().enumerate() {
-            if p != NO_PARENT {
-                let at = &mut self.child_offsets[p as usize + 1];
-                self.children[*at as usize] = v as u32;
-                *at += 1;
-            }
-        }
-        self.order.clear();
-        self.order.push(source as u32);
-        let mut next = 0;
-        while let Some(&u) = self.order.get(next) {
-            next += 1;
-            let children = self.child_offsets[u as usize] as usize
-                ..self.child_offsets[u as usize + 1] as usize;
-            for &v in &self.children[children] {
-                self.order.push(v);
-                steps.push(Step {
-                    vertex: v,
-                    parent: u,
-                    link: slot_links[self.parent_slot[v as usize] as usize],
-                });
             }
         }
     }
