@@ -20,7 +20,7 @@ from iep_train.losses import (
     generator_gan_loss,
     geodesic_targets,
     intrinsic_loss,
-    path_lengths,
+    link_lengths,
     poisson_disk_vertices,
     r1_penalty,
     reconstruction_loss,
@@ -161,53 +161,48 @@ def incidence_paths(shape: np.ndarray, f: np.ndarray, seeds: np.ndarray, k: int)
 
 def test_the_trees_give_the_incidence_loss_and_gradient(bodies) -> None:
     """Over the same top-ranked patches the trees give the incidence matrix's path lengths,
-    loss and gradients to float precision (shortest paths on these bodies are unique)."""
+    loss and gradient to float precision (shortest paths on these bodies are unique)."""
     pose, shape, f = bodies
     output = pose.clone().requires_grad_(True)  # another subject in another pose
     graph = iep_geom.GeodesicGraph(shape[0].numpy(), f)
     targets = geodesic_targets(graph, pose.numpy(), shape.numpy(), seeds=4, k=300)
-    ours = path_lengths(output, targets)
-    theirs = []
+    ours = targets.trees.path_lengths(link_lengths(pose, targets).numpy())
+    theirs, geodesics = [], []
     for b in range(len(shape)):
         ranking = graph.distortion_ranking_pair(pose[b].numpy(), shape[b].numpy())
         paths = incidence_paths(shape[b].numpy(), f, iep_geom.top_n(ranking, 4), 300)
         theirs.append(paths(output[b]))
-        torch.testing.assert_close(targets.lengths[b], paths(shape[b]), rtol=1e-5, atol=1e-6)
-    theirs = torch.stack(theirs)
-    torch.testing.assert_close(ours, theirs, rtol=1e-5, atol=1e-6)
-    # The gradient of a linear functional of the paths: the same sums of edge gradients.
-    weights = torch.randn(ours.shape, generator=torch.Generator().manual_seed(0))
-    (ours_grad,) = torch.autograd.grad((weights * ours).sum(), output, retain_graph=True)
-    (theirs_grad,) = torch.autograd.grad((weights * theirs).sum(), output, retain_graph=True)
-    torch.testing.assert_close(ours_grad, theirs_grad, rtol=1e-4, atol=1e-4)
-    # The loss; its |·| may flip where a path's two sums differ in the last bit, so the
-    # gradients agree in norm, not everywhere.
+        geodesics.append(paths(shape[b]))
+    theirs, geodesics = torch.stack(theirs), torch.stack(geodesics)
+    torch.testing.assert_close(targets.lengths, geodesics, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(
+        torch.from_numpy(ours).view_as(theirs), theirs.detach(), rtol=1e-5, atol=1e-6
+    )
     loss = intrinsic_loss(output, targets)
-    geodesics = targets.lengths
     before = ((theirs - geodesics).abs().mean(dim=1) / geodesics.mean(dim=1)).mean()
     torch.testing.assert_close(loss, before, rtol=1e-5, atol=0)
     (loss_grad,) = torch.autograd.grad(loss, output)
     (before_grad,) = torch.autograd.grad(before, output)
     assert float(loss) > 0.01
+    # |·| may flip where a path's two sums differ in the last bit: the gradients agree in
+    # norm, not at every vertex.
     assert float((loss_grad - before_grad).norm() / before_grad.norm()) < 1e-2
 
 
-def test_the_path_lengths_gradient_matches_finite_differences(bodies) -> None:
+def test_the_intrinsic_loss_gradient_matches_finite_differences(bodies) -> None:
     pose, shape, f = bodies
     graph = iep_geom.GeodesicGraph(shape[0].numpy(), f)
     targets = geodesic_targets(graph, pose.numpy(), shape.numpy(), seeds=2, k=60)
-    weights = torch.randn(targets.lengths.shape, generator=torch.Generator().manual_seed(0))
-    x = pose.double().requires_grad_(True)
-    objective = lambda x: (weights * path_lengths(x.float(), targets)).sum().double()  # noqa: E731
-    (gradient,) = torch.autograd.grad(objective(x), x)
-    direction = torch.randn(
-        x.shape, generator=torch.Generator().manual_seed(1), dtype=torch.float64
-    )
-    h = 1e-3
+    x = pose.clone().requires_grad_(True)
+    (gradient,) = torch.autograd.grad(intrinsic_loss(x, targets), x)
+    direction = torch.randn(x.shape, generator=torch.Generator().manual_seed(1))
+    h = 1e-4  # small, so that few pairs' |path − geodesic| change sign in between
     with torch.no_grad():
-        numeric = (objective(x + h * direction) - objective(x - h * direction)) / (2 * h)
-    analytic = (gradient * direction).sum()
-    assert float(abs(numeric - analytic)) < 1e-2 * float(abs(analytic))
+        up = intrinsic_loss(pose + h * direction, targets).double()
+        down = intrinsic_loss(pose - h * direction, targets).double()
+    numeric = (up - down) / (2 * h)
+    analytic = (gradient.double() * direction.double()).sum()
+    assert float(abs(numeric - analytic)) < 2e-2 * float(abs(analytic))
 
 
 def test_both_discriminators_learn_from_one_step(bodies) -> None:

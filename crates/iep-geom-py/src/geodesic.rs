@@ -1,5 +1,7 @@
 //! Geodesics: the `GeodesicGraph` class and its one-call forms.
 
+use std::borrow::Cow;
+
 use iep_geom::glam::Vec3;
 use iep_geom::{GeodesicGraph, Mesh, PathTrees, regional_batch};
 use numpy::ndarray::{Array1, Array3, Array4};
@@ -282,8 +284,10 @@ impl PyGeodesicGraph {
 /// `GeodesicGraph.path_trees`). Pairs `(i, j)`, `i < j`, in `np.triu_indices(k, 1)` order,
 /// patch after patch, mesh after mesh; `links [L, 2]` are vertex pairs into the meshes'
 /// vertices concatenated (`v.reshape(-1, 3)` of the batch), patch after patch.
-/// `path_lengths(link_lengths [L]) -> [P]` measures the paths on other link lengths, and
-/// `backward(grad [P]) -> [L]` is its transpose (the gradient of `grad · path_lengths`).
+/// `path_lengths(link_lengths [L]) -> [P]` measures the paths on other link lengths,
+/// `backward(grad [P]) -> [L]` is its transpose (the gradient of `grad · path_lengths`), and
+/// `relative_error` / `relative_error_backward` are the intrinsic loss of each mesh and its
+/// gradient, without a `[P]` array leaving Rust on the way back.
 #[pyclass(name = "PathTrees", frozen)]
 pub(crate) struct PyPathTrees {
     trees: PathTrees,
@@ -332,6 +336,35 @@ impl PyPathTrees {
         Ok(Array1::from_vec(out).into_pyarray(py))
     }
 
+    /// relative_error(paths float32[P]) -> float32[B]: each mesh's mean |path − target|
+    /// relative to its mean target (the intrinsic loss), from `path_lengths`'s answer.
+    fn relative_error<'py>(
+        &self,
+        py: Python<'py>,
+        paths: PyArrayLike1<'py, f32, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let paths = contiguous(&paths);
+        let out = py
+            .detach(|| self.trees.relative_error(&paths))
+            .map_err(to_py_err)?;
+        Ok(Array1::from_vec(out).into_pyarray(py))
+    }
+
+    /// relative_error_backward(paths float32[P], grad float32[B]) -> float32[L]: the
+    /// gradient of `Σ grad · relative_error(paths)` with respect to each link length.
+    fn relative_error_backward<'py>(
+        &self,
+        py: Python<'py>,
+        paths: PyArrayLike1<'py, f32, AllowTypeChange>,
+        grad: PyArrayLike1<'py, f32, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let (paths, grad) = (contiguous(&paths), contiguous(&grad));
+        let out = py
+            .detach(|| self.trees.relative_error_backward(&paths, &grad))
+            .map_err(to_py_err)?;
+        Ok(Array1::from_vec(out).into_pyarray(py))
+    }
+
     /// backward(grad float32[P]) -> float32[L]: the gradient of `Σ grad · path_lengths`
     /// with respect to each link length.
     fn backward<'py>(
@@ -347,6 +380,14 @@ impl PyPathTrees {
             .detach(|| self.trees.backward(&grad))
             .map_err(to_py_err)?;
         Ok(Array1::from_vec(out).into_pyarray(py))
+    }
+}
+
+/// A one-dimensional array's values: borrowed where it is contiguous, else copied.
+fn contiguous<'a>(array: &'a PyArrayLike1<'_, f32, AllowTypeChange>) -> Cow<'a, [f32]> {
+    match array.as_slice() {
+        Ok(slice) => Cow::Borrowed(slice),
+        Err(_) => Cow::Owned(array.as_array().iter().copied().collect()),
     }
 }
 

@@ -229,37 +229,35 @@ def geodesic_targets(
     )
 
 
-class _PathLengths(torch.autograd.Function):
-    """Path lengths down the trees from the link lengths; the gradient back up them."""
+class _RelativePathError(torch.autograd.Function):
+    """Each mesh's intrinsic loss from the lengths of the trees' links: the paths measured
+    down the trees and compared with their targets in ``iep_geom``, the gradient sent back up
+    the trees there too, so that no per-pair array passes through torch."""
 
     @staticmethod
     def forward(
         ctx: torch.autograd.function.FunctionCtx, links: Tensor, trees: iep_geom.PathTrees
     ) -> Tensor:
-        ctx.trees = trees  # type: ignore[attr-defined]
-        lengths = trees.path_lengths(links.detach().float().cpu().numpy())
-        return torch.from_numpy(lengths).to(links.device)
+        paths = trees.path_lengths(links.detach().float().cpu().numpy())
+        ctx.trees, ctx.paths = trees, paths  # type: ignore[attr-defined]
+        return torch.from_numpy(trees.relative_error(paths)).to(links.device)
 
     @staticmethod
     def backward(ctx: torch.autograd.function.FunctionCtx, grad: Tensor) -> tuple[Tensor, None]:
-        trees: iep_geom.PathTrees = ctx.trees  # type: ignore[attr-defined]
-        links = trees.backward(grad.detach().float().contiguous().cpu().numpy())
+        trees, paths = ctx.trees, ctx.paths  # type: ignore[attr-defined]
+        links = trees.relative_error_backward(paths, grad.detach().float().cpu().numpy())
         return torch.from_numpy(links).to(grad.device), None
 
 
-def path_lengths(output: Tensor, targets: GeodesicTargets) -> Tensor:
-    """Each pair's path (the shape source's shortest path) measured on ``output [B, N, 3]``:
-    ``[B, P]``, differentiable."""
+def link_lengths(output: Tensor, targets: GeodesicTargets) -> Tensor:
+    """The lengths on ``output [B, N, 3]`` of the trees' links, ``[L]``, differentiably."""
     flat = output.reshape(-1, 3)
     e = targets.links.to(output.device)
-    links = (flat[e[:, 0]] - flat[e[:, 1]]).norm(dim=-1)
-    return _PathLengths.apply(links, targets.trees).view_as(targets.lengths)
+    return (flat[e[:, 0]] - flat[e[:, 1]]).norm(dim=-1)
 
 
 def intrinsic_loss(output: Tensor, targets: GeodesicTargets) -> Tensor:
     """Mean over the batch of: mean |path length on ``output [B, N, 3]`` − geodesic on the
     shape source| over every pair of every patch, relative to the mean geodesic; 0 for an
     isometry of each shape source."""
-    geodesics = targets.lengths.to(output.device)
-    error = (path_lengths(output, targets) - geodesics).abs().mean(dim=1)
-    return (error / geodesics.mean(dim=1)).mean()
+    return _RelativePathError.apply(link_lengths(output, targets), targets.trees).mean()

@@ -254,6 +254,73 @@ impl PathTrees {
         Ok(out)
     }
 
+    /// Each mesh's mean |path − target| over its pairs, relative to its mean target, from
+    /// [`PathTrees::path_lengths`]'s answer: the intrinsic loss of IEP-GAN, 0 for an isometry
+    /// of each mesh.
+    ///
+    /// ```
+    /// use iep_geom::{Connectivity, GeodesicGraph, primitives};
+    /// let grid = primitives::grid(3, 1, 1.0);
+    /// let graph = GeodesicGraph::new(&grid, Connectivity::Edges);
+    /// let trees = graph.path_trees(&[vec![0, 1, 2, 3]]).unwrap();
+    /// let stretched = trees.path_lengths(&vec![1.5; trees.links().len()]).unwrap();
+    /// assert_eq!(trees.relative_error(&stretched).unwrap(), [0.5]);
+    /// assert_eq!(trees.relative_error(trees.targets()).unwrap(), [0.0]);
+    /// ```
+    pub fn relative_error(&self, paths: &[f32]) -> Result<Vec<f32>> {
+        self.check_len(paths.len(), self.pair_count(), "path lengths")?;
+        Ok(self
+            .meshes()
+            .map(|pairs| {
+                let error: f64 = paths[pairs.clone()]
+                    .iter()
+                    .zip(&self.targets[pairs.clone()])
+                    .map(|(&p, &t)| f64::from((p - t).abs()))
+                    .sum();
+                let scale: f64 = self.targets[pairs].iter().map(|&t| f64::from(t)).sum();
+                if scale > 0.0 {
+                    (error / scale) as f32
+                } else {
+                    0.0
+                }
+            })
+            .collect())
+    }
+
+    /// The gradient of `Σ_b grad[b] · relative_error[b]` with respect to each link's length,
+    /// given the `paths` the error was measured on (where a path equals its target, the
+    /// error's slope is taken as 0).
+    pub fn relative_error_backward(&self, paths: &[f32], grad: &[f32]) -> Result<Vec<f32>> {
+        self.check_len(paths.len(), self.pair_count(), "path lengths")?;
+        self.check_len(grad.len(), self.mesh_pairs.len() - 1, "mesh gradients")?;
+        let mut pair_grad = vec![0f32; self.pair_count()];
+        for (pairs, &g) in self.meshes().zip(grad) {
+            let scale: f64 = self.targets[pairs.clone()]
+                .iter()
+                .map(|&t| f64::from(t))
+                .sum();
+            let slope = if scale > 0.0 {
+                (f64::from(g) / scale) as f32
+            } else {
+                0.0
+            };
+            for ((out, &p), &t) in pair_grad[pairs.clone()]
+                .iter_mut()
+                .zip(&paths[pairs.clone()])
+                .zip(&self.targets[pairs])
+            {
+                let sign = f32::from(u8::from(p > t)) - f32::from(u8::from(p < t));
+                *out = sign * slope;
+            }
+        }
+        self.backward(&pair_grad)
+    }
+
+    /// Each mesh's range of pairs.
+    fn meshes(&self) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+        self.mesh_pairs.windows(2).map(|w| w[0]..w[1])
+    }
+
     fn check_len(&self, got: usize, expected: usize, what: &str) -> Result<()> {
         if got == expected {
             Ok(())
@@ -636,6 +703,44 @@ mod tests {
                 gradient[link]
             );
         }
+    }
+
+    #[test]
+    fn the_relative_error_gradient_matches_finite_differences() {
+        let shape = bumpy(2, 5);
+        let graph = GeodesicGraph::new(&shape, Connectivity::Edges);
+        let other = graph.with_positions(bumpy(2, 8).positions()).unwrap();
+        let seeds = [0, 40];
+        let trees = PathTrees::regional(&[(&graph, &seeds[..]), (&other, &seeds[..])], 30).unwrap();
+        let lengths: Vec<f32> = (0..trees.links().len())
+            .map(|i| 0.2 + (i % 5) as f32 * 0.03)
+            .collect();
+        let weights = [0.7f32, -1.3];
+        let objective = |l: &[f32]| -> f64 {
+            let error = trees
+                .relative_error(&trees.path_lengths(l).unwrap())
+                .unwrap();
+            error
+                .iter()
+                .zip(&weights)
+                .map(|(&e, &w)| f64::from(e * w))
+                .sum()
+        };
+        let paths = trees.path_lengths(&lengths).unwrap();
+        let gradient = trees.relative_error_backward(&paths, &weights).unwrap();
+        let h = 1e-3;
+        for link in (0..lengths.len()).step_by(7) {
+            let (mut up, mut down) = (lengths.clone(), lengths.clone());
+            up[link] += h;
+            down[link] -= h;
+            let numeric = (objective(&up) - objective(&down)) / (2.0 * f64::from(h));
+            assert!(
+                (numeric - f64::from(gradient[link])).abs() < 1e-3 + 1e-2 * numeric.abs(),
+                "link {link}: {numeric} vs {}",
+                gradient[link]
+            );
+        }
+        assert!(trees.relative_error_backward(&paths, &[1.0]).is_err());
     }
 
     #[test]
