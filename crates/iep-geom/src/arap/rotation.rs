@@ -31,7 +31,7 @@ pub fn nearest_rotation(m: DMat3) -> DMat3 {
 }
 
 /// `r` raised to the power `t`: the rotation about the same axis by `t` times the angle
-/// (identity at 0, `r` at 1; any real `t`).
+/// (identity at 0, `r` at 1; any real `t`). The angle is the short way round, at most 180°.
 ///
 /// ```
 /// use glam::DMat3;
@@ -39,7 +39,10 @@ pub fn nearest_rotation(m: DMat3) -> DMat3 {
 /// assert!((half - DMat3::from_rotation_z(0.4)).to_cols_array().iter().all(|d| d.abs() < 1e-12));
 /// ```
 pub fn rotation_power(r: DMat3, t: f64) -> DMat3 {
-    let (axis, angle) = DQuat::from_mat3(&r).normalize().to_axis_angle();
+    let q = DQuat::from_mat3(&r).normalize();
+    // q and −q are the same rotation; with w ≥ 0 the angle is in [0, π].
+    let q = if q.w < 0.0 { -q } else { q };
+    let (axis, angle) = q.to_axis_angle();
     DMat3::from_axis_angle(axis, angle * t)
 }
 

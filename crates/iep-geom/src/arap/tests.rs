@@ -320,6 +320,29 @@ fn rotation_powers_compose() {
     assert!(close(rotation_power(r, -1.0), r.transpose()));
 }
 
+#[test]
+fn a_rotation_power_takes_the_short_way_round() {
+    // glam's quaternion of a 100° turn about −x has w < 0: read as it comes, its half is a
+    // 130° turn about +x.
+    let close = |a: DMat3, b: DMat3| (a - b).to_cols_array().iter().all(|d| d.abs() < 1e-10);
+    let r = DMat3::from_axis_angle(-DVec3::X, 100f64.to_radians());
+    let half = DMat3::from_axis_angle(-DVec3::X, 50f64.to_radians());
+    assert!(close(rotation_power(r, 0.5), half));
+    // Every turn under 180°, about axes all round: the half is half the angle, twice is r.
+    for i in 0..200 {
+        let (a, b) = (f64::from(i) * 0.7, f64::from(i) * 1.3);
+        let axis = DVec3::new(a.cos() * b.sin(), a.sin() * b.sin(), b.cos());
+        let angle = 0.05 + 3.0 * f64::from(i) / 200.0;
+        let r = DMat3::from_axis_angle(axis, angle);
+        let half = rotation_power(r, 0.5);
+        assert!(close(half * half, r), "turn {i}");
+        assert!(
+            close(half, DMat3::from_axis_angle(axis, angle / 2.0)),
+            "turn {i}"
+        );
+    }
+}
+
 proptest! {
     #[test]
     fn nearest_rotation_is_a_rotation_that_no_other_beats(
