@@ -179,7 +179,13 @@ impl Sequence {
                     .into(),
             });
         }
-        assert_eq!(frames.len(), names.len(), "one name a frame");
+        if frames.len() != names.len() {
+            return Err(GeomError::InvalidArgument(format!(
+                "{source}: {} frames but {} names (one name a frame)",
+                frames.len(),
+                names.len()
+            )));
+        }
         for (index, frame) in frames.iter().enumerate().skip(1) {
             frames[0]
                 .same_topology(frame)
@@ -327,6 +333,21 @@ mod tests {
         let empty = tempfile::tempdir().unwrap();
         let err = Sequence::read_folder(empty.path()).unwrap_err().to_string();
         assert!(err.contains("no frames"), "{err}");
+    }
+
+    #[test]
+    fn frames_and_names_of_other_counts_are_an_error_not_a_panic() {
+        let sphere = icosphere(1);
+        let err = Sequence::new(
+            "kick".into(),
+            vec![sphere.clone(), sphere],
+            vec!["0".into()],
+        )
+        .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "invalid argument: kick: 2 frames but 1 names (one name a frame)"
+        );
     }
 
     #[test]
