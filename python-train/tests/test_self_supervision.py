@@ -32,6 +32,18 @@ def test_the_extremities_are_the_head_hands_and_feet(body) -> None:
     assert ex.centre in ex.core
 
 
+def test_overlapping_regions_are_made_disjoint_so_a_swing_works(body) -> None:
+    """Regions wide enough to overlap (each reaching most of the way to the centre) would
+    list a vertex twice among ARAP's handles, which it refuses."""
+    v, f, _ = body
+    wide = find_extremities(v, f, region_fraction=0.6, core_fraction=0.3)
+    handles = np.concatenate([wide.core, *wide.regions])
+    assert len(handles) == len(np.unique(handles))
+    assert all(len(r) > 0 for r in wide.regions)
+    swung = swing(v, f, wide, np.random.default_rng(0))
+    assert np.isfinite(swung).all()
+
+
 def test_a_swing_turns_the_extremities_rigidly_and_keeps_the_edges(body) -> None:
     v, f, ex = body
     swung = swing(v, f, ex, np.random.default_rng(3))

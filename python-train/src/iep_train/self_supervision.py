@@ -40,17 +40,23 @@ def find_extremities(
     """The vertex nearest the bounding-box centre; ``count`` tips by geodesic farthest-point
     sampling from it; each tip's region (the vertices within ``region_fraction`` of the tip's
     geodesic distance to the centre) and the core (within ``core_fraction`` of the largest
-    distance from the centre)."""
+    distance from the centre). Core and regions are disjoint (a vertex two of them would
+    claim stays in the first: the core, then the regions in tip order), since each is a
+    handle of one ARAP solve."""
     graph = iep_geom.GeodesicGraph(v, f)
     centre = int(np.argmin(np.linalg.norm(v - bounding_box_centre(v), axis=1)))
     from_centre = graph.dijkstra(centre)
+    core = np.flatnonzero(from_centre < core_fraction * from_centre.max())
+    taken = np.zeros(len(v), dtype=bool)
+    taken[core] = True
     nearest, regions = from_centre.copy(), []
     for _ in range(count):
         tip = int(np.argmax(nearest))
         from_tip = graph.dijkstra(tip)
-        regions.append(np.flatnonzero(from_tip < region_fraction * from_centre[tip]))
+        region = (from_tip < region_fraction * from_centre[tip]) & ~taken
+        regions.append(np.flatnonzero(region))
+        taken |= region
         nearest = np.minimum(nearest, from_tip)
-    core = np.flatnonzero(from_centre < core_fraction * from_centre.max())
     return Extremities(centre, core, tuple(regions))
 
 
