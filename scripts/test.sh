@@ -29,6 +29,8 @@ step "ruff"
 .venv/bin/ruff format --check python-train tests crates/iep-infer/tests
 step "the transfer against numpy/scipy and libigl (one repeat)"
 .venv/bin/python python-train/benchmarks/transfer_vs_peers.py --repeats 1
+step "the intrinsic loss: path trees against the incidence matrix (one repeat)"
+.venv/bin/python python-train/benchmarks/intrinsic_loss.py --repeats 1
 step "the binding's type stubs against the built module (stubtest)"
 .venv/bin/python -m mypy.stubtest iep_geom --allowlist crates/iep-geom-py/stubtest-allowlist.txt
 step "pytest"

@@ -3,10 +3,13 @@
 Both sides do the same work on the same prebuilt edge graph of the bundled 6,890-vertex body:
 one source; one 300 × 300 patch matrix (the 300 nearest vertices, then all pairs inside
 them); the regional adaptive step (distortion ranking, top 4 seeds, 4 patches); global all
-pairs. Each is timed twice: hot (each side back to back) and taking turns (each call right
-after one of the other side's, caches and threads cold). Graph set-up is left out on both
-sides (iep_geom.GeodesicGraph and the scipy csgraph are built once, as training builds them
-once per mesh). Medians of repeated runs, and the ratios. A second table gives each
+pairs. Graph set-up is left out there (iep_geom.GeodesicGraph and the scipy csgraph are built
+once per mesh). One more row, the regional step for a batch of four poses of the topology at
+once, includes it: each pose's edge lengths are a new graph on both sides
+(``patch_geodesics_batch`` shares the topology's links, scipy builds each pose's csgraph).
+Each is timed twice: hot (each side back to back) and taking turns (each call right after one
+of the other side's, caches and threads cold). Medians of repeated runs, and the ratios. A
+second table gives each
 connectivity's mean relative error against exact polyhedral geodesics (potpourri3d's
 edge-flip solver) on pairs inside the top-ranked patches and on random pairs over the body.
 
@@ -99,6 +102,16 @@ def cost_table(v: np.ndarray, f: np.ndarray, repeats: int) -> list[dict]:
         seeds = iep_geom.top_n(graph.distortion_ranking(), SEEDS)
         return graph.patch_geodesics(seeds, K)
 
+    # A batch of four poses of the topology (here one pose four times), as training meets it.
+    poses = np.stack([v] * 4)
+
+    def regional_batch() -> object:
+        seeds = np.stack([iep_geom.top_n(graph.distortion_ranking(p), SEEDS) for p in poses])
+        return graph.patch_geodesics_batch(poses, seeds, K)
+
+    def regional_batch_scipy() -> object:
+        return [ScipyPeer(p, f).regional_adaptive() for p in poses]
+
     rows = [
         ("one source", lambda: graph.dijkstra(0), lambda: peer.single_source(0), repeats),
         (
@@ -111,6 +124,12 @@ def cost_table(v: np.ndarray, f: np.ndarray, repeats: int) -> list[dict]:
             "regional adaptive (ranking + 4 × 300)",
             regional_adaptive,
             peer.regional_adaptive,
+            repeats,
+        ),
+        (
+            "regional adaptive, 4 poses (graph set-up included)",
+            regional_batch,
+            regional_batch_scipy,
             repeats,
         ),
         ("global all-pairs", graph.all_pairs, peer.all_pairs, 3),

@@ -1,10 +1,14 @@
 //! Geodesics over a mesh's edge graph (shortest paths along links): single source, patches of
-//! the `k` nearest vertices, all pairs inside patches, global all pairs, and shortest paths as
-//! a sparse pair × link incidence matrix for differentiable path lengths in training.
+//! the `k` nearest vertices, all pairs inside patches, global all pairs, and every patch
+//! pair's shortest path, as trees ([`PathTrees`], what the intrinsic loss measures on another
+//! mesh) or as a sparse pair × link incidence matrix ([`PathIncidence`]).
 //!
-//! Single-source searches, patches and path trees run Dijkstra (`geodesic/dijkstra.rs`);
-//! dense all-pairs run label-correcting sweeps over sixteen sources at a time
-//! (`geodesic/sweep.rs`), several times faster for the same exact distances.
+//! Single-source searches, patches and the incidence matrix run Dijkstra
+//! (`geodesic/dijkstra.rs`); dense all-pairs and the path trees run label-correcting sweeps over
+//! 32 sources at a time (`geodesic/sweep.rs`), several times faster for the same exact
+//! distances. A graph's links are shared between poses of one topology
+//! ([`GeodesicGraph::with_positions`]), and [`regional_batch`] and [`PathTrees::regional`]
+//! take several poses in one parallel call.
 //!
 //! Distances are `f32`; unreachable vertices are at `f32::INFINITY`, never NaN.
 
