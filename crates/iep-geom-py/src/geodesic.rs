@@ -7,6 +7,7 @@ use iep_geom::{GeodesicGraph, Mesh, PathTrees, regional_batch};
 use numpy::ndarray::{Array1, Array3, Array4};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1};
 use pyo3::exceptions::PyValueError;
+use pyo3::marker::Ungil;
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
 
@@ -326,14 +327,8 @@ impl PyPathTrees {
         py: Python<'py>,
         link_lengths: PyArrayLike1<'py, f32, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let lengths = link_lengths.as_array();
-        let lengths = lengths
-            .as_slice()
-            .map_or_else(|| lengths.to_vec(), <[f32]>::to_vec);
-        let out = py
-            .detach(|| self.trees.path_lengths(&lengths))
-            .map_err(to_py_err)?;
-        Ok(Array1::from_vec(out).into_pyarray(py))
+        let lengths = contiguous(&link_lengths);
+        released(py, || self.trees.path_lengths(&lengths))
     }
 
     /// relative_error(paths float32[P]) -> float32[B]: each mesh's mean |path − target|
@@ -344,10 +339,7 @@ impl PyPathTrees {
         paths: PyArrayLike1<'py, f32, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let paths = contiguous(&paths);
-        let out = py
-            .detach(|| self.trees.relative_error(&paths))
-            .map_err(to_py_err)?;
-        Ok(Array1::from_vec(out).into_pyarray(py))
+        released(py, || self.trees.relative_error(&paths))
     }
 
     /// relative_error_backward(paths float32[P], grad float32[B]) -> float32[L]: the
@@ -359,10 +351,7 @@ impl PyPathTrees {
         grad: PyArrayLike1<'py, f32, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let (paths, grad) = (contiguous(&paths), contiguous(&grad));
-        let out = py
-            .detach(|| self.trees.relative_error_backward(&paths, &grad))
-            .map_err(to_py_err)?;
-        Ok(Array1::from_vec(out).into_pyarray(py))
+        released(py, || self.trees.relative_error_backward(&paths, &grad))
     }
 
     /// backward(grad float32[P]) -> float32[L]: the gradient of `Σ grad · path_lengths`
@@ -372,15 +361,18 @@ impl PyPathTrees {
         py: Python<'py>,
         grad: PyArrayLike1<'py, f32, AllowTypeChange>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let grad = grad.as_array();
-        let grad = grad
-            .as_slice()
-            .map_or_else(|| grad.to_vec(), <[f32]>::to_vec);
-        let out = py
-            .detach(|| self.trees.backward(&grad))
-            .map_err(to_py_err)?;
-        Ok(Array1::from_vec(out).into_pyarray(py))
+        let grad = contiguous(&grad);
+        released(py, || self.trees.backward(&grad))
     }
+}
+
+/// Runs `work` with the GIL released and hands its answer to numpy.
+fn released<'py>(
+    py: Python<'py>,
+    work: impl Ungil + FnOnce() -> iep_geom::Result<Vec<f32>>,
+) -> PyResult<Bound<'py, PyArray1<f32>>> {
+    let out = py.detach(work).map_err(to_py_err)?;
+    Ok(Array1::from_vec(out).into_pyarray(py))
 }
 
 /// A one-dimensional array's values: borrowed where it is contiguous, else copied.

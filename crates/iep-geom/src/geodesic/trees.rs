@@ -691,16 +691,27 @@ mod tests {
                 .sum()
         };
         let gradient = trees.backward(&weights).unwrap();
-        let h = 1e-2;
-        for link in (0..lengths.len()).step_by(13) {
-            let (mut up, mut down) = (lengths.clone(), lengths.clone());
-            up[link] += h;
-            down[link] -= h;
+        assert_matches_central_differences(objective, &lengths, &gradient, 1e-2, 1e-2);
+    }
+
+    /// Every 7th entry of `gradient` against `objective`'s central difference at `x` (step
+    /// `h`), within `tolerance` absolute plus relative.
+    fn assert_matches_central_differences(
+        objective: impl Fn(&[f32]) -> f64,
+        x: &[f32],
+        gradient: &[f32],
+        h: f32,
+        tolerance: f64,
+    ) {
+        for i in (0..x.len()).step_by(7) {
+            let (mut up, mut down) = (x.to_vec(), x.to_vec());
+            up[i] += h;
+            down[i] -= h;
             let numeric = (objective(&up) - objective(&down)) / (2.0 * f64::from(h));
+            let analytic = f64::from(gradient[i]);
             assert!(
-                (numeric - f64::from(gradient[link])).abs() < 1e-2 * numeric.abs().max(1.0),
-                "link {link}: {numeric} vs {}",
-                gradient[link]
+                (numeric - analytic).abs() < tolerance * (1.0 + numeric.abs()),
+                "entry {i}: {numeric} by differences, {analytic} by the trees"
             );
         }
     }
@@ -728,18 +739,7 @@ mod tests {
         };
         let paths = trees.path_lengths(&lengths).unwrap();
         let gradient = trees.relative_error_backward(&paths, &weights).unwrap();
-        let h = 1e-3;
-        for link in (0..lengths.len()).step_by(7) {
-            let (mut up, mut down) = (lengths.clone(), lengths.clone());
-            up[link] += h;
-            down[link] -= h;
-            let numeric = (objective(&up) - objective(&down)) / (2.0 * f64::from(h));
-            assert!(
-                (numeric - f64::from(gradient[link])).abs() < 1e-3 + 1e-2 * numeric.abs(),
-                "link {link}: {numeric} vs {}",
-                gradient[link]
-            );
-        }
+        assert_matches_central_differences(objective, &lengths, &gradient, 1e-3, 1e-2);
         assert!(trees.relative_error_backward(&paths, &[1.0]).is_err());
     }
 
