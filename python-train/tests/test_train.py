@@ -196,6 +196,34 @@ def test_ctrl_c_writes_a_checkpoint(synth_set: Path, tmp_path: Path, inherited) 
     assert 0 < state["iteration"] < 100_000
 
 
+def test_ctrl_c_inside_an_iteration_checkpoints_at_its_end(
+    synth_set: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Ctrl-C after D's step and before G's (where an exception would leave D updated for an
+    iteration that then runs again): the trainer finishes the iteration, checkpoints at its
+    end, and resuming reaches the weights of an uninterrupted run bit for bit."""
+    config = config_file(tmp_path, replace(TINY, stages=(4, 4, 4), checkpoint_every=1000))
+    straight, stopped = tmp_path / "straight", tmp_path / "stopped"
+    main(["--config", config, *data_out(synth_set, straight)])
+    update = Trainer._generator_update
+    updates = []
+
+    def ctrl_c_before_the_sixth(self: Trainer, loss: torch.Tensor) -> None:
+        updates.append(self.iteration)
+        if len(updates) == 6:
+            os.kill(os.getpid(), signal.SIGINT)
+        update(self, loss)
+
+    monkeypatch.setattr(Trainer, "_generator_update", ctrl_c_before_the_sixth)
+    with pytest.raises(SystemExit) as stop:
+        main(["--config", config, *data_out(synth_set, stopped)])
+    monkeypatch.undo()
+    assert stop.value.code == 130
+    assert checkpoint(stopped)["iteration"] == updates[5] + 1 == 6
+    main(["--resume", str(stopped)])
+    assert_states_equal(checkpoint(straight), checkpoint(stopped))
+
+
 @pytest.mark.parametrize("at", [8])
 def test_training_killed_outright_resumes_to_the_same_weights(
     synth_set: Path, tmp_path: Path, at: int

@@ -315,11 +315,20 @@ class Trainer:
             dynamic_ncols=True,
         )
         # Both installed here, not inherited: a process started with `&` or under nohup has
-        # SIGINT ignored and would never see Ctrl-C otherwise.
-        previous = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+        # SIGINT ignored and would never see Ctrl-C otherwise. The handler only asks: the loop
+        # stops between iterations, so that a checkpoint never holds half an iteration's
+        # updates, and every process stops at the same one.
+        stop = _StopRequest()
+        previous = {s: signal.signal(s, stop.ask) for s in (signal.SIGINT, signal.SIGTERM)}
         start = time.monotonic()
         try:
             while self.iteration < end:
+                if any(self.group.gather(stop.asked)):
+                    self.save()
+                    bar.close()
+                    where = f"{self.run / 'checkpoint.pt'} at iteration {self.iteration}"
+                    print(f"\ninterrupted: {where}", file=sys.stderr)
+                    raise KeyboardInterrupt
                 if budget_s is not None and self.iteration % 10 == 0:
                     over = any(self.group.gather(time.monotonic() - start > budget_s))
                     if over:
@@ -335,14 +344,6 @@ class Trainer:
                             writer.add_scalar(f"loss/{key}", value, self.iteration)
                 if self.iteration % self.config.checkpoint_every == 0:
                     self.save()
-        except KeyboardInterrupt:
-            self.save()
-            bar.close()
-            print(
-                f"\ninterrupted: {self.run / 'checkpoint.pt'} at iteration {self.iteration}",
-                file=sys.stderr,
-            )
-            raise
         finally:
             for number, handler in previous.items():
                 signal.signal(number, handler)
@@ -353,8 +354,14 @@ class Trainer:
         self.save()
 
 
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
+class _StopRequest:
+    """Set by SIGINT or SIGTERM; the training loop reads it between iterations."""
+
+    def __init__(self) -> None:
+        self.asked = False
+
+    def ask(self, signum: int, frame: object) -> None:
+        self.asked = True
 
 
 def profile(config: TrainConfig, data: DataSpec, run: Path, iterations: int) -> str:
