@@ -4,7 +4,7 @@
 use iep_geom::glam::Vec3;
 use iep_geom::sprs::CsMat;
 use iep_geom::{Connectivity, GeomError, Mesh};
-use numpy::ndarray::{Array1, Array2};
+use numpy::ndarray::{Array1, Array2, ArrayView2};
 use numpy::{
     AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayLike1,
     PyArrayLike2, PyArrayLike3,
@@ -41,11 +41,15 @@ pub(crate) fn positions(array: &Positions<'_>, name: &str) -> PyResult<Vec<Vec3>
             view.shape()
         )));
     }
-    Ok(view
-        .rows()
+    Ok(points(view))
+}
+
+/// The rows of an `n × 3` array as points.
+pub(crate) fn points(view: ArrayView2<'_, f32>) -> Vec<Vec3> {
+    view.rows()
         .into_iter()
         .map(|r| Vec3::new(r[0], r[1], r[2]))
-        .collect())
+        .collect()
 }
 
 pub(crate) fn faces(array: &Faces<'_>) -> PyResult<Vec<[u32; 3]>> {

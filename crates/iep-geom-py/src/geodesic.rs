@@ -2,7 +2,6 @@
 
 use std::borrow::Cow;
 
-use iep_geom::glam::Vec3;
 use iep_geom::{GeodesicGraph, Mesh, PathTrees, regional_batch};
 use numpy::ndarray::{Array1, Array3, Array4};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1};
@@ -249,14 +248,7 @@ impl PyGeodesicGraph {
         }
         let graphs = v
             .outer_iter()
-            .map(|pose| {
-                let points: Vec<Vec3> = pose
-                    .rows()
-                    .into_iter()
-                    .map(|r| Vec3::new(r[0], r[1], r[2]))
-                    .collect();
-                self.graph.with_positions(&points).map_err(to_py_err)
-            })
+            .map(|pose| self.graph.with_positions(&points(pose)).map_err(to_py_err))
             .collect::<PyResult<_>>()?;
         let seeds = seeds
             .rows()
