@@ -51,8 +51,9 @@ pub struct PathTrees {
     patches: Vec<PatchTrees>,
     /// Every patch's links as vertex pairs, into the meshes' vertices concatenated.
     links: Vec<[u32; 2]>,
-    /// Each path's length on its own mesh.
+    /// Each path's length on its own mesh, and their sum for each mesh.
     targets: Vec<f32>,
+    target_sums: Vec<f64>,
     /// Where each mesh's pairs start, and the total at the end.
     mesh_pairs: Vec<usize>,
 }
@@ -194,10 +195,15 @@ impl PathTrees {
                 }
             })
             .collect();
+        let target_sums = mesh_pairs
+            .windows(2)
+            .map(|w| targets[w[0]..w[1]].iter().map(|&t| f64::from(t)).sum())
+            .collect();
         Ok(Self {
             patches,
             links,
             targets,
+            target_sums,
             mesh_pairs,
         })
     }
@@ -271,13 +277,13 @@ impl PathTrees {
         self.check_len(paths.len(), self.pair_count(), "path lengths")?;
         Ok(self
             .meshes()
-            .map(|pairs| {
+            .zip(&self.target_sums)
+            .map(|(pairs, &scale)| {
                 let error: f64 = paths[pairs.clone()]
                     .iter()
                     .zip(&self.targets[pairs.clone()])
                     .map(|(&p, &t)| f64::from((p - t).abs()))
                     .sum();
-                let scale: f64 = self.targets[pairs].iter().map(|&t| f64::from(t)).sum();
                 if scale > 0.0 {
                     (error / scale) as f32
                 } else {
@@ -294,11 +300,7 @@ impl PathTrees {
         self.check_len(paths.len(), self.pair_count(), "path lengths")?;
         self.check_len(grad.len(), self.mesh_pairs.len() - 1, "mesh gradients")?;
         let mut pair_grad = vec![0f32; self.pair_count()];
-        for (pairs, &g) in self.meshes().zip(grad) {
-            let scale: f64 = self.targets[pairs.clone()]
-                .iter()
-                .map(|&t| f64::from(t))
-                .sum();
+        for ((pairs, &g), &scale) in self.meshes().zip(grad).zip(&self.target_sums) {
             let slope = if scale > 0.0 {
                 (f64::from(g) / scale) as f32
             } else {
