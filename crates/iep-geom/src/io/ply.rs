@@ -47,17 +47,7 @@ pub(super) fn read_ply_parts(path: &Path) -> Result<Parts> {
     let mut reader = BufReader::new(open(path)?);
     let ply = Parser::<DefaultElement>::new()
         .read_ply(&mut reader)
-        .map_err(|e| match e.line() {
-            Some(line) => GeomError::Parse {
-                path: path.to_path_buf(),
-                line,
-                message: parser_message(&e.to_string(), line),
-            },
-            None => GeomError::Format {
-                path: path.to_path_buf(),
-                message: format!("cannot read the PLY data: {e}"),
-            },
-        })?;
+        .map_err(|e| parse_error(path, &e))?;
     let format_error = |message: String| GeomError::Format {
         path: path.to_path_buf(),
         message,
@@ -114,31 +104,46 @@ pub(super) fn read_ply_parts(path: &Path) -> Result<Parts> {
     })
 }
 
-/// ply-rs-bw's message for a line, made one readable sentence: its first line without the
-/// line number, and the offending text (`String: '…'`) quoted; the parser's internal state
-/// (`Error: ParseError { … }`) is dropped.
-fn parser_message(message: &str, line: usize) -> String {
-    let mut lines = message.lines();
-    let first = lines.next().unwrap_or_default();
-    let what = first
-        .trim_start_matches(&format!("Line {line}: "))
-        .trim_end_matches('.');
-    let text = message
-        .split_once("String: '")
-        .and_then(|(_, rest)| rest.split_once("\n'").or_else(|| rest.rsplit_once('\'')))
-        .map(|(text, _)| text.trim());
-    let detail = lines
-        .map(str::trim)
-        .find_map(|l| l.strip_prefix("Error: "))
-        .filter(|d| !d.contains('{'));
-    let mut out = what.to_string();
-    if let Some(text) = text {
-        out += &format!(" {text:?}");
+/// The parser's error as ours. A line of the header or of ASCII data is quoted from the file
+/// (the parser's own text for it carries its internal state); binary data, which has no
+/// lines, gets the parser's message.
+fn parse_error(path: &Path, error: &ply_rs_bw::parser::ParseError) -> GeomError {
+    /// Longer lines are cut to this many characters.
+    const SHOWN: usize = 60;
+    let lines: Vec<String> = std::fs::read(path)
+        .unwrap_or_default()
+        .split(|&b| b == b'\n')
+        .map(|l| String::from_utf8_lossy(l).trim().to_string())
+        .collect();
+    let header_lines = lines.iter().position(|l| l == "end_header").map(|k| k + 1);
+    let binary = lines.iter().any(|l| l.starts_with("format binary"));
+    let binary_data = |line| binary && header_lines.is_some_and(|end| line > end);
+    let Some(line) = error.line().filter(|&line| !binary_data(line)) else {
+        return GeomError::Format {
+            path: path.to_path_buf(),
+            message: format!("cannot read the PLY data: {error}"),
+        };
+    };
+    let message = match line.checked_sub(1).and_then(|k| lines.get(k)) {
+        None => "the file ends before this line".to_string(),
+        Some(text) => {
+            let quoted = if text.chars().count() > SHOWN {
+                format!("\"{}…\"", text.chars().take(SHOWN).collect::<String>())
+            } else {
+                format!("{text:?}")
+            };
+            match header_lines {
+                _ if line == 1 => format!("a PLY file starts with the line `ply`, not {quoted}"),
+                Some(end) if line > end => format!("cannot read {quoted} as the header declares"),
+                _ => format!("{quoted} is not a PLY header line"),
+            }
+        }
+    };
+    GeomError::Parse {
+        path: path.to_path_buf(),
+        line,
+        message,
     }
-    if let Some(detail) = detail {
-        out += &format!(": {}", detail.trim_end_matches('.'));
-    }
-    out
 }
 
 /// Writes a mesh as PLY (`float` x, y, z; `uchar`-counted `int` index lists), atomically.
@@ -287,12 +292,22 @@ mod tests {
     }
 
     #[test]
-    fn bad_ascii_value_names_the_line() {
+    fn bad_ascii_value_names_and_quotes_the_line() {
         let text = format!("{HEADER}0 0 0\n1 zero 0\n1 1 0\n0 1 0\n3 0 1 2\n");
         match read_bytes(text.as_bytes()).unwrap_err() {
-            GeomError::Parse { line, .. } => assert_eq!(line, 11),
+            GeomError::Parse { line, message, .. } => {
+                assert_eq!(line, 11);
+                assert_eq!(message, r#"cannot read "1 zero 0" as the header declares"#);
+            }
             other => panic!("expected a parse error, got {other}"),
         }
+        let error = read_bytes(b"plx\nformat ascii 1.0\nend_header\n").unwrap_err();
+        assert!(
+            error
+                .to_string()
+                .ends_with(r#"line 1: a PLY file starts with the line `ply`, not "plx""#),
+            "{error}"
+        );
     }
 
     #[test]
