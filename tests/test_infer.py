@@ -168,31 +168,54 @@ def test_iep_transfer_over_a_folder_interpolate_and_swap(
     assert sorted(p.name for p in (tmp_path / "many").iterdir()) == ["a.obj", "b.obj"]
 
     run = iep(
-        "interpolate",
+        "transfer",
         "--model",
         model,
-        "--from",
+        "--pose",
         str(poses / "a.obj"),
-        "--to",
-        str(poses / "b.obj"),
         "--shape",
         str(small_shape),
-        "--steps",
-        "4",
         "--out",
-        str(tmp_path / "walk"),
+        str(tmp_path / "refined.obj"),
     )
     assert run.returncode == 0, run.stderr
-    steps = sorted((tmp_path / "walk").iterdir())
-    assert len(steps) == 4
-    first, _ = iep_geom.load_mesh(steps[0])
-    direct, _ = iep_geom.load_mesh(tmp_path / "many" / "a.obj")
-    np.testing.assert_allclose(first, direct, atol=1e-5)
+    refined, _ = iep_geom.load_mesh(tmp_path / "refined.obj")
+    raw, _ = iep_geom.load_mesh(tmp_path / "many" / "a.obj")
 
+    # interpolate refines as transfer does (its first step is a's code), or keeps the raw
+    # network with --no-refine.
+    for flags, expected in [([], refined), (["--no-refine"], raw)]:
+        walk = tmp_path / ("walk" + "".join(flags))
+        run = iep(
+            "interpolate",
+            "--model",
+            model,
+            *flags,
+            "--from",
+            str(poses / "a.obj"),
+            "--to",
+            str(poses / "b.obj"),
+            "--shape",
+            str(small_shape),
+            "--steps",
+            "4",
+            "--out",
+            str(walk),
+        )
+        assert run.returncode == 0, run.stderr
+        steps = sorted(walk.iterdir())
+        assert len(steps) == 4
+        first, _ = iep_geom.load_mesh(steps[0])
+        np.testing.assert_allclose(first, expected, atol=1e-5)
+
+    # swap with the model and no refinement is the network itself ...
     run = iep(
         "swap",
         "--model",
         model,
+        "--method",
+        "model",
+        "--no-refine",
         str(poses / "a.obj"),
         str(poses / "b.obj"),
         "--out",
@@ -207,6 +230,16 @@ def test_iep_transfer_over_a_folder_interpolate_and_swap(
         iep_geom.load_mesh(poses / "a.obj")[0],
     )
     np.testing.assert_allclose(a_as_b, expected, atol=1e-5)
+
+    # ... and by default it follows transfer's policy: a and b share faces, so both swaps are
+    # the geometric transfer.
+    run = iep("swap", str(poses / "a.obj"), str(poses / "b.obj"), "--out", str(tmp_path / "auto"))
+    assert run.returncode == 0, run.stderr
+    for body, pose in [("a", "b"), ("b", "a")]:
+        got, _ = iep_geom.load_mesh(tmp_path / "auto" / f"{body}_in_pose_of_{pose}.obj")
+        s, f = iep_geom.load_mesh(poses / f"{body}.obj")
+        p, _ = iep_geom.load_mesh(poses / f"{pose}.obj")
+        np.testing.assert_allclose(got, iep_geom.correspondence_transfer(p, s, f), atol=1e-4)
 
 
 def test_iep_transfers_geometrically_without_a_model(small_shape: Path, tmp_path: Path) -> None:
@@ -291,7 +324,7 @@ def test_iep_retarget_puts_a_motion_on_a_body_frame_by_frame(tmp_path: Path) -> 
     results[2].unlink()
     run = iep("retarget", "--motion", str(motion), "--shape", str(b), "--out", str(out),
               "--skip-existing")  # fmt: skip
-    assert run.returncode == 0 and "3 results exist already, 1 to go" in run.stderr, run.stderr
+    assert run.returncode == 0 and "3 results existed already and were kept, 1 made" in run.stderr, run.stderr
     assert results[2].exists()
 
     # A broken frame in the middle is named.
@@ -362,6 +395,72 @@ def test_iep_explains_bad_meshes_and_outputs(fixtures: Path, tmp_path: Path) -> 
         str(blocked / "c.obj"),
     )
     assert run.returncode != 0 and str(blocked) in run.stderr
+
+
+def test_two_pose_sources_of_one_name_are_refused_before_any_work(tmp_path: Path) -> None:
+    poses = tmp_path / "poses"
+    poses.mkdir()
+    (poses / "x.obj").write_bytes((REPO / "assets" / "a.obj").read_bytes())
+    vertices, faces = iep_geom.load_mesh(REPO / "assets" / "a.obj")
+    iep_geom.save_mesh(poses / "x.ply", vertices, faces)
+    out = tmp_path / "out"
+    shape = str(REPO / "assets" / "b.obj")
+    run = iep("transfer", "--pose", str(poses), "--shape", shape, "--out", str(out))
+    assert run.returncode != 0
+    assert "x.obj and" in run.stderr and "x.ply would both be written to" in run.stderr
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_a_copied_executable_finds_the_bundled_model_beside_it(
+    fixtures: Path, tmp_path: Path
+) -> None:
+    """The bundled model is looked for at run time: in assets/ beside the executable (an
+    install), not at the path of the checkout it was built in."""
+    build = subprocess.run(
+        ["cargo", "build", "-q", "-p", "iep-infer", "--bin", "iep", "--message-format=json"],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    built = next(
+        json.loads(line)["executable"]
+        for line in build.stdout.splitlines()
+        if json.loads(line).get("executable")
+    )
+    install = tmp_path / "install"
+    (install / "assets").mkdir(parents=True)
+    exe = install / "iep"
+    exe.write_bytes(Path(built).read_bytes())
+    exe.chmod(0o755)
+    pose, shape = str(REPO / "assets" / "a.obj"), str(REPO / "assets" / "b.obj")
+    args = ["transfer", "--method", "model", "--pose", pose, "--shape", shape]
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+
+    def run(out: str) -> subprocess.CompletedProcess:
+        command = [str(exe), *args, "--out", str(tmp_path / out)]
+        return subprocess.run(command, cwd=elsewhere, capture_output=True, text=True)
+
+    missing = run("none.obj")
+    assert missing.returncode != 0
+    assert "no bundled model.pt: looked in" in missing.stderr
+    assert str(install / "assets" / "model.pt") in missing.stderr
+    (install / "assets" / "model.pt").write_bytes((fixtures / "model.pt").read_bytes())
+    found = run("found.obj")
+    assert found.returncode == 0, found.stderr
+    expected = iep(
+        "transfer",
+        *args,
+        "--model",
+        str(fixtures / "model.pt"),
+        "--out",
+        str(tmp_path / "named.obj"),
+    )
+    assert expected.returncode == 0, expected.stderr
+    np.testing.assert_array_equal(
+        iep_geom.load_mesh(tmp_path / "found.obj")[0], iep_geom.load_mesh(tmp_path / "named.obj")[0]
+    )
 
 
 def test_a_folder_transfer_killed_at_random_moments_resumes_with_skip_existing(

@@ -76,6 +76,63 @@ pub enum InferError {
     /// The model's result is not a valid mesh (NaN, say).
     #[error("the model's result: {0}")]
     Mesh(#[from] iep_geom::GeomError),
+    /// A mesh or point set that cannot be read or written (the error names the file).
+    #[error(transparent)]
+    File(iep_geom::GeomError),
+    /// A folder for results that cannot be made.
+    #[error("{}: cannot create the folder: {error}", path.display())]
+    Folder {
+        /// The folder.
+        path: PathBuf,
+        /// What the operating system said.
+        error: std::io::Error,
+    },
+    /// Two results of a batch would be written to one file.
+    #[error("{first} and {second} would both be written to {}: rename one", path.display())]
+    SameOutput {
+        /// The first job's pose source.
+        first: String,
+        /// The second's.
+        second: String,
+        /// The output both would write.
+        path: PathBuf,
+    },
+    /// The geometric transfer (or the refinement of a model's result) failed.
+    #[error("the geometric transfer: {0}")]
+    Transfer(iep_geom::GeomError),
+    /// The geometric method was asked for, but the pose source does not share the shape
+    /// source's faces.
+    #[error(
+        "the geometric method needs a pose source with the shape source's faces ({why}); \
+         use the model or auto method"
+    )]
+    NeedsSharedFaces {
+        /// How the two differ.
+        why: String,
+    },
+    /// A bundled file (the model, a sample mesh) is in none of the places it is looked for.
+    #[error(
+        "there is no bundled {name}: looked in {}",
+        looked.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+    )]
+    MissingAsset {
+        /// The file's name.
+        name: String,
+        /// Every place it was looked for, in order.
+        looked: Vec<PathBuf>,
+    },
+    /// A pose needs the model (it does not share the shape source's faces, or the model
+    /// method was asked for), and the model could not be had.
+    #[error("{why}, so it needs the model: {source}")]
+    ModelNeeded {
+        /// Why the model is needed.
+        why: &'static str,
+        /// Why there is none.
+        source: Box<InferError>,
+    },
+    /// A pipeline told to work without a model was asked for the model.
+    #[error("no model was given (only the geometric method works without one)")]
+    NoModel,
 }
 
 impl From<tch::TchError> for InferError {

@@ -5,27 +5,26 @@
 //! iep transfer --pose A.obj --shape B.obj --out C.obj [--method geometric|model|auto] [--model M]
 //! iep transfer --pose DIR --shape B.obj --out DIR
 //! iep retarget --motion DIR|FILE.hdf5:KEY --shape B.obj --out DIR [--glb motion.glb]
-//! iep interpolate --model M --from A --to B --shape S --steps N --out DIR
-//! iep swap --model M A B --out DIR
+//! iep interpolate [--model M] --from A --to B --shape S --steps N --out DIR
+//! iep swap [--method …] A B --out DIR
 //! ```
 //!
-//! Meshes are OBJ or PLY by extension; every output is written atomically. `transfer`'s
-//! default method, `auto`, uses the geometric transfer through vertex correspondence
-//! (iep-geom's ARAP, no model needed) where pose and shape source share their faces, and the
-//! model where they do not. A pose source may be a point set (a PLY without faces, an OBJ of
-//! `v` lines): the model reads its pose.
+//! Meshes are OBJ or PLY by extension; every output is written atomically. Every command puts
+//! poses on bodies through iep-infer's [`Pipeline`]: the default method, `auto`, uses the
+//! geometric transfer through vertex correspondence (iep-geom's ARAP, no model needed) where
+//! pose and shape source share their faces, and the model where they do not, its result
+//! refined onto the shape source. A pose source may be a point set (a PLY without faces, an
+//! OBJ of `v` lines): the model reads its pose.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use iep_geom::glam::Vec3;
-use iep_geom::{Mesh, ShapeTransfer, TransferOptions};
-use iep_infer::{Device, Model, PoseCode};
+use iep_geom::Mesh;
+use iep_infer::{
+    Batch, Device, Job, Method, Model, ModelSource, Pipeline, PoseSource, Settings, Written,
+};
 use indicatif::{ProgressBar, ProgressStyle};
-
-/// The bundled model.
-const BUNDLED_MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/model.pt");
 
 #[derive(Parser)]
 #[command(
@@ -38,9 +37,11 @@ struct Cli {
     command: Command,
 }
 
+/// Which model, on which device.
 #[derive(clap::Args)]
 struct ModelArgs {
-    /// The TorchScript model (default: the bundled one in assets/).
+    /// The TorchScript model (default: the bundled model.pt, in assets/ beside the executable
+    /// or above it, else in ./assets/).
     #[arg(long)]
     model: Option<PathBuf>,
     /// cpu, cuda, cuda:N or best.
@@ -48,7 +49,27 @@ struct ModelArgs {
     device: Device,
 }
 
-/// How a pose is put on a body (`transfer` and `retarget`).
+impl ModelArgs {
+    /// The pipeline onto `shape` with these and the other options.
+    fn pipeline(&self, shape: Mesh, method: Method, refine: bool) -> Pipeline {
+        let model = self
+            .model
+            .clone()
+            .map_or(ModelSource::Bundled, ModelSource::File);
+        let device = self.device;
+        Pipeline::new(
+            shape,
+            Settings {
+                method,
+                refine,
+                model,
+                device,
+            },
+        )
+    }
+}
+
+/// How a pose is put on a body (`transfer`, `retarget`, `swap`).
 #[derive(clap::Args)]
 struct HowArgs {
     #[command(flatten)]
@@ -56,7 +77,7 @@ struct HowArgs {
     /// geometric: through vertex correspondence (the meshes must share faces; no model);
     /// model: the learned model (any two meshes); auto: geometric where the faces are
     /// shared, the model otherwise.
-    #[arg(long, value_enum, default_value_t = Method::Auto)]
+    #[arg(long, default_value_t = Method::Auto)]
     method: Method,
     /// Keep the model's raw result: by default it is refined by the geometric transfer onto
     /// the shape source (its own edges, the result's pose).
@@ -64,12 +85,11 @@ struct HowArgs {
     no_refine: bool,
 }
 
-/// How `transfer` puts a pose on a body.
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum Method {
-    Geometric,
-    Model,
-    Auto,
+impl HowArgs {
+    /// The pipeline onto `shape` these options ask for.
+    fn pipeline(&self, shape: Mesh) -> Pipeline {
+        self.model.pipeline(shape, self.method, !self.no_refine)
+    }
 }
 
 #[derive(Subcommand)]
@@ -129,10 +149,11 @@ enum Command {
         #[arg(long)]
         skip_existing: bool,
     },
-    /// Walk the pose code from --from's to --to's on the body of --shape.
+    /// Walk the pose code from --from's to --to's on the body of --shape (the model; refined
+    /// as `transfer` refines).
     Interpolate {
         #[command(flatten)]
-        model: ModelArgs,
+        how: ModelOnly,
         #[arg(long)]
         from: PathBuf,
         #[arg(long)]
@@ -148,7 +169,7 @@ enum Command {
     /// Both identity swaps: A's body in B's pose and B's body in A's pose.
     Swap {
         #[command(flatten)]
-        model: ModelArgs,
+        how: HowArgs,
         a: PathBuf,
         b: PathBuf,
         #[arg(long)]
@@ -190,58 +211,33 @@ fn main() -> Result<()> {
             skip_existing,
         ),
         Command::Interpolate {
-            model,
+            how,
             from,
             to,
             shape,
             steps,
             out,
-        } => interpolate(&load_model(&model)?, &from, &to, &shape, steps, &out),
-        Command::Swap { model, a, b, out } => swap(&load_model(&model)?, &a, &b, &out),
+        } => interpolate(&how, &from, &to, &shape, steps, &out),
+        Command::Swap { how, a, b, out } => swap(&how, &a, &b, &out),
     }
 }
 
-fn load_model(args: &ModelArgs) -> Result<Model> {
-    let path = match &args.model {
-        Some(path) => path.clone(),
-        None if Path::new(BUNDLED_MODEL).exists() => PathBuf::from(BUNDLED_MODEL),
-        None => bail!("no --model given, and there is no bundled model at {BUNDLED_MODEL} yet"),
-    };
-    Ok(Model::load(&path, args.device)?)
+/// `interpolate`'s options: those of [`HowArgs`] but the method, which is the model's.
+#[derive(clap::Args)]
+struct ModelOnly {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Keep the model's raw results instead of refining them onto the shape source.
+    #[arg(long)]
+    no_refine: bool,
 }
 
 fn read(path: &Path, role: &str) -> Result<Mesh> {
     iep_geom::load_mesh(path).with_context(|| format!("reading the {role}"))
 }
 
-/// A pose source: a mesh, or a point set (a file without faces), whose pose only the model
-/// can read (its pose encoder takes points).
-enum PoseSource {
-    Mesh(Mesh),
-    Points(Vec<Vec3>),
-}
-
-impl PoseSource {
-    /// Reads a mesh, or a point set where the file has no faces.
-    fn read(path: &Path, role: &str) -> Result<PoseSource> {
-        match iep_geom::load_mesh(path) {
-            Ok(mesh) => Ok(PoseSource::Mesh(mesh)),
-            // Only a file without faces reads as points where it does not read as a mesh.
-            Err(not_a_mesh) => match iep_geom::load_points(path) {
-                Ok(points) => Ok(PoseSource::Points(points)),
-                Err(_) => Err(anyhow::Error::new(not_a_mesh))
-                    .with_context(|| format!("reading the {role}")),
-            },
-        }
-    }
-
-    /// The model's pose code of it.
-    fn code(&self, model: &Model) -> Result<PoseCode> {
-        Ok(match self {
-            PoseSource::Mesh(mesh) => model.encode_pose(mesh)?,
-            PoseSource::Points(points) => model.encode_points(points)?,
-        })
-    }
+fn read_pose(path: &Path, role: &str) -> Result<PoseSource> {
+    PoseSource::read(path).with_context(|| format!("reading the {role}"))
 }
 
 fn write(path: &Path, mesh: &Mesh) -> Result<()> {
@@ -278,89 +274,6 @@ fn progress(len: usize) -> ProgressBar {
     )
 }
 
-/// One shape source and the means to put poses on it: the geometric transfer and the
-/// refinement of the model's results, each factored once for the shape, and the model, loaded
-/// the first time a pose needs it.
-struct Transferer<'a> {
-    method: Method,
-    refine: bool,
-    shape: Mesh,
-    geometric: Option<ShapeTransfer>,
-    refiner: Option<ShapeTransfer>,
-    model_args: &'a ModelArgs,
-    model: Option<Model>,
-}
-
-impl<'a> Transferer<'a> {
-    fn new(how: &'a HowArgs, shape: Mesh) -> Self {
-        Self {
-            method: how.method,
-            refine: !how.no_refine,
-            shape,
-            geometric: None,
-            refiner: None,
-            model_args: &how.model,
-            model: None,
-        }
-    }
-
-    fn transfer(&mut self, pose: &PoseSource, pose_path: &Path) -> Result<Mesh> {
-        let shared = match pose {
-            PoseSource::Mesh(mesh) => self.shape.same_topology(mesh).map(|()| mesh),
-            PoseSource::Points(points) => Err(iep_geom::GeomError::TopologyMismatch(format!(
-                "it is a point set of {} points, without faces",
-                points.len()
-            ))),
-        };
-        match (self.method, shared) {
-            (Method::Geometric | Method::Auto, Ok(pose)) => {
-                let geometric =
-                    factored(&mut self.geometric, &self.shape, TransferOptions::default())?;
-                Ok(geometric.transfer(pose)?)
-            }
-            (Method::Geometric, Err(why)) => bail!(
-                "{}: the geometric method needs a pose source with the shape source's faces \
-                 ({why}); use --method model or auto",
-                pose_path.display()
-            ),
-            (method, _) => {
-                if self.model.is_none() {
-                    let model = load_model(self.model_args).with_context(|| match method {
-                        Method::Auto => format!(
-                            "{} does not share the shape source's faces, so it needs the model",
-                            pose_path.display()
-                        ),
-                        _ => "--method model needs the model".to_string(),
-                    });
-                    self.model = Some(model?);
-                }
-                let model = self.model.as_ref().expect("just loaded");
-                let raw = match pose {
-                    PoseSource::Mesh(mesh) => model.transfer(mesh, &self.shape)?,
-                    PoseSource::Points(_) => model.decode(&pose.code(model)?, &self.shape)?,
-                };
-                if !self.refine {
-                    return Ok(raw);
-                }
-                let refiner = factored(&mut self.refiner, &self.shape, TransferOptions::REFINE)?;
-                Ok(refiner.transfer(&raw)?)
-            }
-        }
-    }
-}
-
-/// The transfer onto `shape` with `options`, factored into `cell` the first time.
-fn factored<'c>(
-    cell: &'c mut Option<ShapeTransfer>,
-    shape: &Mesh,
-    options: TransferOptions,
-) -> Result<&'c ShapeTransfer> {
-    if cell.is_none() {
-        *cell = Some(ShapeTransfer::new(shape, options)?);
-    }
-    Ok(cell.as_ref().expect("just built"))
-}
-
 fn transfer(
     how: &HowArgs,
     pose: &Path,
@@ -368,9 +281,12 @@ fn transfer(
     out: &Path,
     skip_existing: bool,
 ) -> Result<()> {
-    let mut transferer = Transferer::new(how, read(shape_path, "shape source")?);
+    let mut pipeline = how.pipeline(read(shape_path, "shape source")?);
     if !pose.is_dir() {
-        let result = transferer.transfer(&PoseSource::read(pose, "pose source")?, pose)?;
+        let source = read_pose(pose, "pose source")?;
+        let result = pipeline
+            .transfer(&source)
+            .with_context(|| format!("{}", pose.display()))?;
         return write(out, &result);
     }
     let mut poses: Vec<PathBuf> = std::fs::read_dir(pose)
@@ -396,62 +312,57 @@ fn transfer(
                 .unwrap_or_default()
                 .to_string_lossy()
                 .into_owned(),
-            origin: path.clone(),
+            origin: path.display().to_string(),
         })
         .collect();
-    transfer_each(&mut transferer, &jobs, out, skip_existing, |k| {
-        PoseSource::read(&poses[k], "pose source")
+    let batch = Batch {
+        out,
+        skip_existing,
+        glb: None,
+    };
+    transfer_each(&mut pipeline, &jobs, batch, |k| {
+        read_pose(&poses[k], "pose source")
     })?;
     Ok(())
 }
 
-/// One result to make: its name (the output is `{name}.obj`) and the pose source's origin,
-/// for messages.
-struct Job {
-    name: String,
-    origin: PathBuf,
-}
-
-/// Transfers the pose `pose(k)` of each job onto the transferer's shape into
-/// `out/{name}.obj`, written atomically; with `skip_existing`, results already there are kept
-/// (and partial files a killed run left are removed first). Returns each job's output path.
+/// The batch of `jobs` with the pose `pose(k)` of each put on the pipeline's shape source,
+/// behind a progress bar.
 fn transfer_each(
-    transferer: &mut Transferer,
+    pipeline: &mut Pipeline,
     jobs: &[Job],
-    out: &Path,
-    skip_existing: bool,
+    batch: Batch,
     pose: impl Fn(usize) -> Result<PoseSource>,
-) -> Result<Vec<PathBuf>> {
-    let removed = iep_geom::fs::remove_partial_files(out)?;
-    if removed > 0 {
+) -> Result<Written> {
+    let bar = progress(jobs.len());
+    let written = batch.write(
+        jobs,
+        |k| -> Result<Mesh> {
+            bar.set_message(jobs[k].name.clone());
+            let source = pose(k)?;
+            pipeline.transfer(&source).context(jobs[k].origin.clone())
+        },
+        |done, todo| {
+            bar.set_length(todo as u64);
+            bar.set_position(done as u64);
+        },
+    )?;
+    bar.finish_with_message(format!("{} meshes in {}", jobs.len(), batch.out.display()));
+    if written.removed > 0 {
         eprintln!(
-            "{}: removed {removed} partial files a killed run left",
-            out.display()
+            "{}: removed {} partial files a killed run left",
+            batch.out.display(),
+            written.removed
         );
     }
-    let paths: Vec<PathBuf> = jobs
-        .iter()
-        .map(|j| out.join(format!("{}.obj", j.name)))
-        .collect();
-    let todo: Vec<usize> = (0..jobs.len())
-        .filter(|&k| !(skip_existing && paths[k].exists()))
-        .collect();
-    if todo.len() < jobs.len() {
+    if written.kept > 0 {
         eprintln!(
-            "{} results exist already, {} to go",
-            jobs.len() - todo.len(),
-            todo.len()
+            "{} results existed already and were kept, {} made",
+            written.kept,
+            jobs.len() - written.kept
         );
     }
-    let bar = progress(todo.len());
-    for k in todo {
-        bar.set_message(jobs[k].name.clone());
-        let result = transferer.transfer(&pose(k)?, &jobs[k].origin)?;
-        write(&paths[k], &result)?;
-        bar.inc(1);
-    }
-    bar.finish_with_message(format!("{} meshes in {}", jobs.len(), out.display()));
-    Ok(paths)
+    Ok(written)
 }
 
 fn retarget(
@@ -464,35 +375,31 @@ fn retarget(
     skip_existing: bool,
 ) -> Result<()> {
     let motion = iep_geom::Sequence::open(motion).context("reading the motion")?;
-    let mut transferer = Transferer::new(how, read(shape_path, "shape source")?);
+    let mut pipeline = how.pipeline(read(shape_path, "shape source")?);
     let jobs: Vec<Job> = motion
         .names()
         .iter()
         .map(|name| Job {
             name: name.clone(),
-            origin: PathBuf::from(format!("{}, frame {name}", motion.source())),
+            origin: format!("{}, frame {name}", motion.source()),
         })
         .collect();
-    let paths = transfer_each(&mut transferer, &jobs, out, skip_existing, |k| {
-        Ok(PoseSource::Mesh(motion.frames()[k].clone()))
+    let batch = Batch {
+        out,
+        skip_existing,
+        glb: glb.map(|g| (g, fps)),
+    };
+    transfer_each(&mut pipeline, &jobs, batch, |k| {
+        Ok(PoseSource::from(motion.frames()[k].clone()))
     })?;
     if let Some(glb) = glb {
-        let frames = paths
-            .iter()
-            .map(|p| read(p, "retargeted frame"))
-            .collect::<Result<Vec<_>>>()?;
-        iep_geom::io::write_motion_glb(glb, &frames, motion.names(), fps)?;
-        eprintln!(
-            "{}: {} frames at {fps} a second",
-            glb.display(),
-            frames.len()
-        );
+        eprintln!("{}: {} frames at {fps} a second", glb.display(), jobs.len());
     }
     Ok(())
 }
 
 fn interpolate(
-    model: &Model,
+    how: &ModelOnly,
     from: &Path,
     to: &Path,
     shape: &Path,
@@ -502,13 +409,14 @@ fn interpolate(
     if steps < 2 {
         bail!("--steps must be at least 2 (both ends), got {steps}");
     }
-    let a = PoseSource::read(from, "first pose source")?.code(model)?;
-    let b = PoseSource::read(to, "last pose source")?.code(model)?;
     let shape = read(shape, "shape source")?;
+    let mut pipeline = how.model.pipeline(shape, Method::Model, !how.no_refine);
+    let a = pipeline.encode(&read_pose(from, "first pose source")?)?;
+    let b = pipeline.encode(&read_pose(to, "last pose source")?)?;
     let bar = progress(steps);
     for i in 0..steps {
         let t = i as f32 / (steps - 1) as f32;
-        let mesh = model.decode(&a.lerp(&b, t), &shape)?;
+        let mesh = pipeline.decode(&a.lerp(&b, t))?;
         write(&out.join(format!("step_{i:03}.obj")), &mesh)?;
         bar.inc(1);
     }
@@ -516,7 +424,8 @@ fn interpolate(
     Ok(())
 }
 
-fn swap(model: &Model, a_path: &Path, b_path: &Path, out: &Path) -> Result<()> {
+/// Both identity swaps, each through the pipeline onto its body.
+fn swap(how: &HowArgs, a_path: &Path, b_path: &Path, out: &Path) -> Result<()> {
     let (a, b) = (read(a_path, "first mesh")?, read(b_path, "second mesh")?);
     let stem = |p: &Path| {
         p.file_stem()
@@ -525,8 +434,10 @@ fn swap(model: &Model, a_path: &Path, b_path: &Path, out: &Path) -> Result<()> {
             .into_owned()
     };
     let (sa, sb) = (stem(a_path), stem(b_path));
-    let results = model.transfer_batch(&[&b, &a], &[&a, &b])?;
-    write(&out.join(format!("{sa}_in_pose_of_{sb}.obj")), &results[0])?;
-    write(&out.join(format!("{sb}_in_pose_of_{sa}.obj")), &results[1])?;
+    let mut onto_a = how.pipeline(a.clone());
+    let a_in_b = onto_a.transfer(&PoseSource::from(b.clone()))?;
+    let b_in_a = onto_a.onto(b).transfer(&PoseSource::from(a))?;
+    write(&out.join(format!("{sa}_in_pose_of_{sb}.obj")), &a_in_b)?;
+    write(&out.join(format!("{sb}_in_pose_of_{sa}.obj")), &b_in_a)?;
     Ok(())
 }

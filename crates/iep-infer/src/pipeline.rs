@@ -1,0 +1,410 @@
+//! One transfer pipeline for every front end (the `iep` command line, the viewer): which
+//! method puts a pose on a body, the refinement of the model's results, and the shape source's
+//! factorisations, computed the first time they are needed and kept for every pose put on it.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use std::sync::Arc;
+
+use iep_geom::glam::{DMat3, Vec3};
+use iep_geom::{Mesh, ShapeTransfer, TransferOptions};
+
+use crate::assets::bundled;
+use crate::error::{InferError, Result};
+use crate::{Device, Model, PoseCode};
+
+/// How a pose is put on a body.
+///
+/// ```
+/// use iep_infer::Method;
+/// assert_eq!("auto".parse::<Method>().unwrap(), Method::Auto);
+/// assert_eq!(Method::Geometric.to_string(), "geometric");
+/// assert!("fast".parse::<Method>().is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Method {
+    /// Through vertex correspondence (iep-geom's ARAP): the meshes must share faces; no model.
+    Geometric,
+    /// The learned model: any two meshes, or a point set as the pose source.
+    Model,
+    /// Geometric where the meshes share faces, the model otherwise.
+    #[default]
+    Auto,
+}
+
+impl Method {
+    /// Every method, in the order the help lists them.
+    pub const ALL: [Method; 3] = [Method::Geometric, Method::Model, Method::Auto];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Geometric => "geometric",
+            Method::Model => "model",
+            Method::Auto => "auto",
+        }
+    }
+
+    /// The route this method takes for `pose` on `shape`: the one policy every front end
+    /// follows. The geometric method on meshes that do not share faces is an error.
+    ///
+    /// ```
+    /// use iep_infer::{Method, PoseSource, Route};
+    /// let sphere = iep_geom::primitives::icosphere(1);
+    /// let same = PoseSource::from(sphere.clone());
+    /// let other = PoseSource::from(iep_geom::primitives::icosphere(2));
+    /// assert_eq!(Method::Auto.route(&same, &sphere).unwrap(), Route::Geometric);
+    /// assert_eq!(Method::Auto.route(&other, &sphere).unwrap(), Route::Model);
+    /// assert_eq!(Method::Model.route(&same, &sphere).unwrap(), Route::Model);
+    /// assert!(Method::Geometric.route(&other, &sphere).is_err());
+    /// ```
+    pub fn route(self, pose: &PoseSource, shape: &Mesh) -> Result<Route> {
+        match (self, pose.shares_faces(shape)) {
+            (Method::Model, _) | (Method::Auto, Err(_)) => Ok(Route::Model),
+            (Method::Geometric | Method::Auto, Ok(())) => Ok(Route::Geometric),
+            (Method::Geometric, Err(why)) => Err(InferError::NeedsSharedFaces { why }),
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Method {
+    type Err = String;
+
+    fn from_str(name: &str) -> std::result::Result<Method, String> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+            .ok_or_else(|| format!("{name:?}: methods are geometric, model, auto"))
+    }
+}
+
+/// The path one transfer takes, as [`Method::route`] chooses it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Route {
+    /// The geometric transfer through vertex correspondence.
+    Geometric,
+    /// The learned model (its result refined onto the shape source unless told otherwise).
+    Model,
+}
+
+impl Route {
+    /// A name for selectors and messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Route::Geometric => "geometric (shared faces)",
+            Route::Model => "model",
+        }
+    }
+}
+
+impl From<Route> for Method {
+    /// The method that always takes this route.
+    fn from(route: Route) -> Method {
+        match route {
+            Route::Geometric => Method::Geometric,
+            Route::Model => Method::Model,
+        }
+    }
+}
+
+/// A pose source: a mesh, or a point set (a file without faces), whose pose only the model
+/// can read (its pose encoder takes points).
+#[derive(Debug, Clone)]
+pub enum PoseSource {
+    /// A mesh.
+    Mesh(Arc<Mesh>),
+    /// Points without faces.
+    Points(Vec<Vec3>),
+}
+
+impl PoseSource {
+    /// Reads a mesh, or a point set where the file has no faces (OBJ or PLY by extension).
+    pub fn read(path: impl AsRef<Path>) -> Result<PoseSource> {
+        let path = path.as_ref();
+        match iep_geom::load_mesh(path) {
+            Ok(mesh) => Ok(PoseSource::from(mesh)),
+            // Only a file without faces reads as points where it does not read as a mesh.
+            Err(not_a_mesh) => match iep_geom::load_points(path) {
+                Ok(points) => Ok(PoseSource::Points(points)),
+                Err(_) => Err(InferError::File(not_a_mesh)),
+            },
+        }
+    }
+
+    /// Ok when this is a mesh with `shape`'s faces; otherwise how they differ.
+    pub fn shares_faces(&self, shape: &Mesh) -> std::result::Result<(), String> {
+        match self {
+            PoseSource::Mesh(mesh) => shape.same_topology(mesh).map_err(|e| e.to_string()),
+            PoseSource::Points(points) => Err(format!(
+                "it is a point set of {} points, without faces",
+                points.len()
+            )),
+        }
+    }
+}
+
+impl From<Mesh> for PoseSource {
+    fn from(mesh: Mesh) -> PoseSource {
+        PoseSource::Mesh(Arc::new(mesh))
+    }
+}
+
+impl From<Arc<Mesh>> for PoseSource {
+    fn from(mesh: Arc<Mesh>) -> PoseSource {
+        PoseSource::Mesh(mesh)
+    }
+}
+
+/// Where a pipeline's model comes from.
+#[derive(Debug, Clone)]
+pub enum ModelSource {
+    /// The bundled `model.pt` (found by [`bundled`]), loaded the first time a pose needs it.
+    Bundled,
+    /// This file, loaded the first time a pose needs it.
+    File(PathBuf),
+    /// This model, loaded already.
+    Loaded(Arc<Model>),
+    /// None: only the geometric method works.
+    None,
+}
+
+/// How a pipeline puts poses on its shape source.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// Which method.
+    pub method: Method,
+    /// Whether the model's results are refined onto the shape source
+    /// ([`TransferOptions::REFINE`]: its own edges, the result's pose).
+    pub refine: bool,
+    /// Where the model comes from.
+    pub model: ModelSource,
+    /// Where the model runs when the pipeline loads it.
+    pub device: Device,
+}
+
+impl Default for Settings {
+    /// What the command line does without options: auto, refined, the bundled model on the
+    /// best device.
+    fn default() -> Settings {
+        Settings {
+            method: Method::Auto,
+            refine: true,
+            model: ModelSource::Bundled,
+            device: Device::best_available(),
+        }
+    }
+}
+
+/// The pose codes of a pair.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Codes {
+    /// The pose source's.
+    pub pose: PoseCode,
+    /// The shape source's own.
+    pub shape: PoseCode,
+}
+
+/// One shape source and the means to put poses on it: the geometric transfer and the
+/// refinement, each factored for the shape source the first time it is needed, and the model,
+/// loaded the first time a pose needs it. It answers many poses (a folder, a motion, a slider
+/// drag) with one factorisation.
+///
+/// ```
+/// use iep_infer::{ModelSource, Pipeline, PoseSource, Settings};
+/// let body = iep_geom::primitives::icosphere(2);
+/// let settings = Settings { model: ModelSource::None, ..Settings::default() };
+/// let mut pipeline = Pipeline::new(body.clone(), settings);
+/// // The same faces: the geometric transfer, no model needed; b in its own pose is b.
+/// let same = pipeline.transfer(&PoseSource::from(body.clone())).unwrap();
+/// assert!(same.positions().iter().zip(body.positions()).all(|(a, b)| a.distance(*b) < 1e-4));
+/// // Other faces need the model, and there is none.
+/// let other = PoseSource::from(iep_geom::primitives::icosphere(1));
+/// assert!(pipeline.transfer(&other).unwrap_err().to_string().contains("needs the model"));
+/// ```
+pub struct Pipeline {
+    shape: Arc<Mesh>,
+    settings: Settings,
+    model: Option<Arc<Model>>,
+    geometric: Option<ShapeTransfer>,
+    refiner: Option<ShapeTransfer>,
+}
+
+impl Pipeline {
+    /// A pipeline onto `shape`; nothing is computed or loaded yet.
+    pub fn new(shape: impl Into<Arc<Mesh>>, settings: Settings) -> Pipeline {
+        let model = settings.model.clone();
+        let mut pipeline = Pipeline {
+            shape: shape.into(),
+            settings,
+            model: None,
+            geometric: None,
+            refiner: None,
+        };
+        pipeline.set_model(model);
+        pipeline
+    }
+
+    /// A pipeline onto another shape source with these settings, sharing the model if it is
+    /// loaded.
+    pub fn onto(&self, shape: impl Into<Arc<Mesh>>) -> Pipeline {
+        let mut settings = self.settings.clone();
+        if let Some(model) = &self.model {
+            settings.model = ModelSource::Loaded(model.clone());
+        }
+        Pipeline::new(shape, settings)
+    }
+
+    /// The shape source.
+    pub fn shape(&self) -> &Arc<Mesh> {
+        &self.shape
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The model from now on (the shape source's factorisations are kept).
+    pub fn set_model(&mut self, model: ModelSource) {
+        self.model = match &model {
+            ModelSource::Loaded(model) => Some(model.clone()),
+            _ => None,
+        };
+        self.settings.model = model;
+    }
+
+    /// Whether the model's results are refined from now on.
+    pub fn set_refine(&mut self, refine: bool) {
+        self.settings.refine = refine;
+    }
+
+    /// The route `pose` takes (see [`Method::route`]).
+    pub fn route(&self, pose: &PoseSource) -> Result<Route> {
+        self.settings.method.route(pose, &self.shape)
+    }
+
+    /// The model, loaded from the settings' source the first time.
+    pub fn model(&mut self) -> Result<Arc<Model>> {
+        if self.model.is_none() {
+            let path = match &self.settings.model {
+                ModelSource::Bundled => bundled("model.pt")?,
+                ModelSource::File(path) => path.clone(),
+                ModelSource::Loaded(model) => return Ok(model.clone()),
+                ModelSource::None => return Err(InferError::NoModel),
+            };
+            self.model = Some(Arc::new(Model::load(path, self.settings.device)?));
+        }
+        Ok(self.model.clone().expect("just loaded"))
+    }
+
+    /// `pose` put on the shape source by the route the method chooses: the geometric transfer,
+    /// or the model's result, refined unless the settings say otherwise.
+    pub fn transfer(&mut self, pose: &PoseSource) -> Result<Mesh> {
+        match (self.route(pose)?, pose) {
+            (Route::Geometric, PoseSource::Mesh(mesh)) => self
+                .geometric()?
+                .transfer(mesh)
+                .map_err(InferError::Transfer),
+            (Route::Geometric, PoseSource::Points(_)) => unreachable!("routed by shared faces"),
+            (Route::Model, PoseSource::Mesh(mesh)) => {
+                let raw = self.needed_model()?.transfer(mesh, &self.shape)?;
+                self.finish(raw)
+            }
+            (Route::Model, PoseSource::Points(_)) => {
+                let code = self.encode(pose)?;
+                self.decode(&code)
+            }
+        }
+    }
+
+    /// The model's pose code of `pose`.
+    pub fn encode(&mut self, pose: &PoseSource) -> Result<PoseCode> {
+        let model = self.needed_model()?;
+        match pose {
+            PoseSource::Mesh(mesh) => model.encode_pose(mesh),
+            PoseSource::Points(points) => model.encode_points(points),
+        }
+    }
+
+    /// The pose codes of `pose` and of the shape source, in one batch where the vertex counts
+    /// agree.
+    pub fn codes(&mut self, pose: &Mesh) -> Result<Codes> {
+        let mut codes = self.needed_model()?.encode_poses(&[pose, &self.shape])?;
+        let shape = codes.pop().expect("two codes");
+        let pose = codes.pop().expect("two codes");
+        Ok(Codes { pose, shape })
+    }
+
+    /// The shape source re-posed by `code` through the model, refined unless the settings say
+    /// otherwise.
+    pub fn decode(&mut self, code: &PoseCode) -> Result<Mesh> {
+        let raw = self.needed_model()?.decode(code, &self.shape)?;
+        self.finish(raw)
+    }
+
+    /// The geometric transfer's per-vertex rotations of `pose` (which must share the shape
+    /// source's faces), for [`Pipeline::blend`].
+    pub fn rotations(&mut self, pose: &Mesh) -> Result<Vec<DMat3>> {
+        self.shape
+            .same_topology(pose)
+            .map_err(|why| InferError::NeedsSharedFaces {
+                why: why.to_string(),
+            })?;
+        self.geometric()?
+            .rotations(pose)
+            .map_err(InferError::Transfer)
+    }
+
+    /// The shape source with `rotations` (of `pose`, [`Pipeline::rotations`]) blended from
+    /// none (0) to all (1); outside [0, 1] extrapolates.
+    pub fn blend(&mut self, pose: &Mesh, rotations: &[DMat3], t: f64) -> Result<Mesh> {
+        self.geometric()?
+            .solve_blend(pose, rotations, t)
+            .map_err(InferError::Transfer)
+    }
+
+    /// The model for a pose that needs it, or why there is none.
+    fn needed_model(&mut self) -> Result<Arc<Model>> {
+        let why = match self.settings.method {
+            Method::Model => "the model method was asked for",
+            _ => "the pose source does not share the shape source's faces",
+        };
+        self.model().map_err(|source| InferError::ModelNeeded {
+            why,
+            source: Box::new(source),
+        })
+    }
+
+    /// A model's result, refined when the settings say so.
+    fn finish(&mut self, raw: Mesh) -> Result<Mesh> {
+        if !self.settings.refine {
+            return Ok(raw);
+        }
+        factored(&mut self.refiner, &self.shape, TransferOptions::REFINE)?
+            .transfer(&raw)
+            .map_err(InferError::Transfer)
+    }
+
+    fn geometric(&mut self) -> Result<&ShapeTransfer> {
+        factored(&mut self.geometric, &self.shape, TransferOptions::default())
+    }
+}
+
+/// The transfer onto `shape` with `options`, factored into `cell` the first time.
+fn factored<'c>(
+    cell: &'c mut Option<ShapeTransfer>,
+    shape: &Mesh,
+    options: TransferOptions,
+) -> Result<&'c ShapeTransfer> {
+    if cell.is_none() {
+        *cell = Some(ShapeTransfer::new(shape, options).map_err(InferError::Transfer)?);
+    }
+    Ok(cell.as_ref().expect("just built"))
+}
