@@ -17,9 +17,9 @@ use std::path::Path;
 use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use iep_infer::Device;
+use iep_infer::{Device, Model, Route};
 use iep_viewer::camera::OrbitCamera;
-use iep_viewer::inference::{Geometric, Transfer};
+use iep_viewer::inference::{pipeline, result_for};
 use iep_viewer::offscreen::Offscreen;
 use iep_viewer::role::{PerRole, Role};
 use iep_viewer::scene::{Controls, Loaded, Scene};
@@ -33,16 +33,13 @@ fn bench(c: &mut Criterion) {
         shape: read("b.obj"),
         result: None,
     };
-    let transfer = Transfer::load(&Path::new(ASSETS).join("model.pt"), Device::Cpu).unwrap();
-    let codes = transfer
-        .encode(&scene.pose.mesh, &scene.shape.mesh)
-        .unwrap();
-    let pca = transfer.metadata().pose_pca.clone();
+    let model = Model::load(Path::new(ASSETS).join("model.pt"), Device::Cpu).unwrap();
+    let pca = model.metadata().pose_pca.clone();
+    let mut raw = pipeline(scene.shape.mesh.clone(), Some(Arc::new(model)), false);
+    let codes = raw.codes(&scene.pose.mesh).unwrap();
     let mut offscreen = Offscreen::new(400, 600).unwrap();
     eprintln!("adapter: {}", offscreen.adapter.name);
-    scene.result = Some(Arc::new(
-        transfer.decode(&codes.pose, &scene.shape.mesh).unwrap(),
-    ));
+    scene.result = Some(Arc::new(raw.decode(&codes.pose).unwrap()));
     offscreen.set_scene(&scene, PerRole::default());
     let (min, max) = scene.bounds();
     let camera = OrbitCamera::fit(min, max, 400.0 / 600.0);
@@ -61,7 +58,7 @@ fn bench(c: &mut Criterion) {
         });
     });
     // One slider step: the next blend's result, uploaded and drawn.
-    let mut slider = |name: &str, result_of: &dyn Fn(f32) -> iep_geom::Mesh| {
+    let mut slider = |name: &str, result_of: &mut dyn FnMut(f32) -> iep_geom::Mesh| {
         let mut blend = 0.0f32;
         group.bench_function(name, |b| {
             b.iter(|| {
@@ -78,22 +75,29 @@ fn bench(c: &mut Criterion) {
             });
         });
     };
-    slider("slider to result", &|blend| {
-        let controls = Controls {
-            blend,
-            ..Controls::reset(0)
-        };
-        let code = controls.code(&codes.pose, &codes.shape, &pca);
-        transfer.decode(&code, &scene.shape.mesh).unwrap()
+    let controls = |blend| Controls {
+        blend,
+        ..Controls::reset(0)
+    };
+    slider("slider to result", &mut |blend| {
+        let code = controls(blend).code(&codes.pose, &codes.shape, &pca);
+        raw.decode(&code).unwrap()
     });
-    let geometric = Geometric::new(scene.pose.mesh.clone(), scene.shape.mesh.clone());
-    slider("slider to result (geometric)", &|blend| {
-        geometric.blend(blend).unwrap()
+    // The geometric slider: a's rotations once, then a blend a step (as the worker does).
+    let mut onto_b = pipeline(scene.shape.mesh.clone(), None, true);
+    let rotations = onto_b.rotations(&scene.pose.mesh).unwrap();
+    slider("slider to result (geometric)", &mut |blend| {
+        onto_b
+            .blend(&scene.pose.mesh, &rotations, f64::from(blend))
+            .unwrap()
     });
+    let mut onto_a = pipeline(scene.pose.mesh.clone(), None, true);
     let motion: Vec<Arc<iep_geom::Mesh>> = (0..=10)
         .map(|k| {
-            let towards_b = Geometric::new(scene.shape.mesh.clone(), scene.pose.mesh.clone());
-            Arc::new(towards_b.blend(k as f32 / 10.0).unwrap())
+            let towards_b = controls(k as f32 / 10.0);
+            Arc::new(
+                result_for(&mut onto_a, &scene.shape.mesh, Route::Geometric, &towards_b).unwrap(),
+            )
         })
         .collect();
     let mut frame = 0;
@@ -101,7 +105,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             frame = (frame + 1) % motion.len();
             let pose = &motion[frame];
-            let result = geometric.with_pose(pose.clone()).blend(1.0).unwrap();
+            let result = result_for(&mut onto_b, pose, Route::Geometric, &controls(1.0)).unwrap();
             let o = &mut offscreen;
             let colours = vec![iep_viewer::colormap::PLAIN; result.vertex_count()];
             for (role, mesh) in [(Role::Pose, &**pose), (Role::Result, &result)] {

@@ -1,147 +1,71 @@
-//! Pose transfer off the UI thread: a worker owns the model and the geometric transfer of the
-//! current pair and always answers the newest request, so that a slider drag never queues up
-//! stale work.
+//! Pose transfer off the UI thread: a worker owns the model and the current pair's
+//! [`Pipeline`] (iep-infer's, the one every front end uses) and always answers the newest
+//! request, so that a slider drag never queues up stale work.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
-use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use iep_geom::Mesh;
 use iep_geom::glam::DMat3;
-use iep_geom::{Mesh, ShapeTransfer, TransferOptions};
-use iep_infer::{Device, Metadata, Model, PoseCode};
+use iep_infer::{
+    Codes, Device, InferError, Metadata, Method, Model, ModelSource, Pipeline, Route, Settings,
+};
 
-use crate::scene::{Controls, Method};
+use crate::scene::Controls;
 
-/// The geometric side of one pair, each part computed the first time it is needed: b's system
-/// factored for the geometric method and a's rotations (a and b must share faces), and b's
-/// system factored for refining the model's results (any pair: a result has b's faces). b's
-/// factorisations are shared by every pose put on b ([`Geometric::with_pose`]: the frames of
-/// a motion).
-pub struct Geometric {
-    pose: Arc<Mesh>,
-    shape: Arc<Mesh>,
-    factored: Arc<Factored>,
-    rotations: OnceLock<Result<Vec<DMat3>, String>>,
+/// A pipeline onto `shape` for the viewer: the window chooses the route of each request
+/// (with [`Method::route`]), and the model is the one loaded, if any (the pipeline never
+/// loads one itself, so its device setting is unused).
+pub fn pipeline(shape: Arc<Mesh>, model: Option<Arc<Model>>, refine: bool) -> Pipeline {
+    Pipeline::new(
+        shape,
+        Settings {
+            method: Method::Auto,
+            refine,
+            model: model.map_or(ModelSource::None, ModelSource::Loaded),
+            device: Device::Cpu,
+        },
+    )
 }
 
-/// b's factored systems: for the geometric method and for refining.
-#[derive(Default)]
-struct Factored {
-    transfer: OnceLock<Result<ShapeTransfer, String>>,
-    refiner: OnceLock<Result<ShapeTransfer, String>>,
-}
-
-impl Geometric {
-    /// The pair (`pose`, `shape`); nothing is computed yet.
-    pub fn new(pose: Arc<Mesh>, shape: Arc<Mesh>) -> Geometric {
-        Geometric {
-            pose,
-            shape,
-            factored: Arc::default(),
-            rotations: OnceLock::new(),
+/// The result of `route` with `controls` for `pose` on the pipeline's shape source, computed
+/// at once: with the model, a's and b's codes are encoded, moved by the controls and decoded
+/// (refined as the pipeline's settings say); with the geometric method, the rotations are
+/// blended. What the window asks the worker for in steps, `--screenshot` and the motion
+/// export do at once.
+///
+/// ```
+/// use std::sync::Arc;
+/// use iep_infer::Route;
+/// use iep_viewer::inference::{pipeline, result_for};
+/// use iep_viewer::scene::Controls;
+/// let sphere = Arc::new(iep_geom::primitives::icosphere(1));
+/// let mut onto = pipeline(sphere.clone(), None, true);
+/// let same = result_for(&mut onto, &sphere, Route::Geometric, &Controls::reset(0)).unwrap();
+/// assert!(same.positions().iter().zip(sphere.positions()).all(|(a, b)| a.distance(*b) < 1e-4));
+/// assert!(result_for(&mut onto, &sphere, Route::Model, &Controls::reset(0)).is_err());
+/// ```
+pub fn result_for(
+    pipeline: &mut Pipeline,
+    pose: &Mesh,
+    route: Route,
+    controls: &Controls,
+) -> Result<Mesh, InferError> {
+    match route {
+        Route::Geometric => {
+            let rotations = pipeline.rotations(pose)?;
+            pipeline.blend(pose, &rotations, f64::from(controls.blend))
+        }
+        Route::Model => {
+            let codes = pipeline.codes(pose)?;
+            let model = pipeline.model()?;
+            let code = controls.code(&codes.pose, &codes.shape, &model.metadata().pose_pca);
+            pipeline.decode(&code)
         }
     }
-
-    /// Another pose source on the same b, keeping b's factorisations.
-    pub fn with_pose(&self, pose: Arc<Mesh>) -> Geometric {
-        Geometric {
-            pose,
-            shape: self.shape.clone(),
-            factored: self.factored.clone(),
-            rotations: OnceLock::new(),
-        }
-    }
-
-    /// The shape source with its rotations blended from none (0) to the pose source's (1);
-    /// outside [0, 1] extrapolates. An error when a and b do not share faces.
-    pub fn blend(&self, blend: f32) -> Result<Mesh, String> {
-        let transfer = factored(
-            &self.factored.transfer,
-            &self.shape,
-            TransferOptions::default(),
-        )?;
-        let rotations = self
-            .rotations
-            .get_or_init(|| transfer.rotations(&self.pose).map_err(|e| e.to_string()))
-            .as_ref()
-            .map_err(|e| format!("the geometric method: {e}"))?;
-        transfer
-            .solve_blend(&self.pose, rotations, f64::from(blend))
-            .map_err(|e| e.to_string())
-    }
-
-    /// The result `request` asks for: the model's decode onto b (refined or raw) or the
-    /// geometric transfer; `model` is needed for the former.
-    pub fn result(&self, model: Option<&Transfer>, request: &Request) -> Result<Mesh, String> {
-        match request {
-            Request::Model { code, refine } => {
-                let raw = model
-                    .ok_or_else(|| "no model loaded".to_string())?
-                    .decode(code, &self.shape)?;
-                if *refine { self.refine(&raw) } else { Ok(raw) }
-            }
-            Request::Geometric { blend } => self.blend(*blend),
-        }
-    }
-
-    /// The result of `method` with `controls` for this pair, computed here from the start: with
-    /// the model, a's and b's codes are encoded first (`model` is needed for it). What the
-    /// window asks the worker for in steps, `--screenshot` and the motion export do at once.
-    ///
-    /// ```
-    /// use std::sync::Arc;
-    /// use iep_viewer::inference::Geometric;
-    /// use iep_viewer::scene::{Controls, Method};
-    /// let sphere = Arc::new(iep_geom::primitives::icosphere(1));
-    /// let pair = Geometric::new(sphere.clone(), sphere.clone());
-    /// let same = pair.result_for(None, Method::Geometric, &Controls::reset(0), true).unwrap();
-    /// assert!(same.positions().iter().zip(sphere.positions()).all(|(a, b)| a.distance(*b) < 1e-4));
-    /// assert!(pair.result_for(None, Method::Model, &Controls::reset(0), true).is_err());
-    /// ```
-    pub fn result_for(
-        &self,
-        model: Option<&Transfer>,
-        method: Method,
-        controls: &Controls,
-        refine: bool,
-    ) -> Result<Mesh, String> {
-        let request = match (method, model) {
-            (Method::Geometric, _) => Request::Geometric {
-                blend: controls.blend,
-            },
-            (Method::Model, None) => return Err("no model loaded".into()),
-            (Method::Model, Some(t)) => {
-                let codes = t.encode(&self.pose, &self.shape)?;
-                Request::Model {
-                    code: controls.code(&codes.pose, &codes.shape, &t.metadata().pose_pca),
-                    refine,
-                }
-            }
-        };
-        self.result(model, &request)
-    }
-
-    /// A model's result (b's faces) refined with [`TransferOptions::REFINE`]: b's own edges,
-    /// turned as the result's one-rings are turned from b's, so that b's body is restored and
-    /// the result's pose kept.
-    pub fn refine(&self, result: &Mesh) -> Result<Mesh, String> {
-        factored(&self.factored.refiner, &self.shape, TransferOptions::REFINE)?
-            .transfer(result)
-            .map_err(|e| e.to_string())
-    }
-}
-
-/// The transfer onto `shape` with `options`, factored into `cell` the first time.
-fn factored<'a>(
-    cell: &'a OnceLock<Result<ShapeTransfer, String>>,
-    shape: &Mesh,
-    options: TransferOptions,
-) -> Result<&'a ShapeTransfer, String> {
-    cell.get_or_init(|| ShapeTransfer::new(shape, options).map_err(|e| e.to_string()))
-        .as_ref()
-        .map_err(Clone::clone)
 }
 
 /// What the result view asks for.
@@ -150,7 +74,7 @@ pub enum Request {
     /// The model's decode of this pose code onto b, refined by the geometric transfer or raw.
     Model {
         /// The pose code.
-        code: PoseCode,
+        code: iep_infer::PoseCode,
         /// Whether to refine the decoded mesh (b's edges, the result's pose).
         refine: bool,
     },
@@ -161,53 +85,16 @@ pub enum Request {
     },
 }
 
-/// The pose codes of the current pair.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Codes {
-    /// a's pose code.
-    pub pose: PoseCode,
-    /// b's own pose code.
-    pub shape: PoseCode,
-}
-
-/// A model with the pair it works on; what the worker runs, and what `--screenshot` and the
-/// tests call directly.
-pub struct Transfer {
-    model: Model,
-}
-
-impl Transfer {
-    /// Loads and checks a model (see [`iep_infer::Model::load`]).
-    pub fn load(path: &std::path::Path, device: Device) -> Result<Transfer, String> {
-        Model::load(path, device)
-            .map(|model| Transfer { model })
-            .map_err(|e| e.to_string())
-    }
-
-    /// The model's metadata (pose PCA included).
-    pub fn metadata(&self) -> &Metadata {
-        self.model.metadata()
-    }
-
-    /// The pose codes of a and b.
-    pub fn encode(&self, pose: &Mesh, shape: &Mesh) -> Result<Codes, String> {
-        // Batched where the vertex counts agree (iep-infer groups them).
-        let mut codes = self
-            .model
-            .encode_poses(&[pose, shape])
-            .map_err(|e| e.to_string())?;
-        let shape_code = codes.pop().expect("two codes");
-        let pose_code = codes.pop().expect("two codes");
-        Ok(Codes {
-            pose: pose_code,
-            shape: shape_code,
-        })
-    }
-
-    /// `shape` re-posed by `code`.
-    pub fn decode(&self, code: &PoseCode, shape: &Mesh) -> Result<Mesh, String> {
-        self.model.decode(code, shape).map_err(|e| e.to_string())
-    }
+/// What a result is for: the pair, the controls and method it was asked with, and the
+/// motion's frame. The window caches a motion frame's result only while its epoch is current.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Key {
+    /// The pair (bumped for every new a or b); the worker skips an older pair's requests.
+    pub generation: u64,
+    /// The controls and method (bumped whenever either changes).
+    pub epoch: u64,
+    /// The frame of a (0 without a motion); the worker skips another frame's requests.
+    pub frame: usize,
 }
 
 /// A request to the worker.
@@ -234,10 +121,8 @@ pub enum Job {
     },
     /// A result for the current pair.
     Result {
-        /// The pair it was asked for (stale pairs are skipped).
-        generation: u64,
-        /// The frame of a it was asked for (0 without a motion; another frame's is skipped).
-        frame: usize,
+        /// What it is for, echoed in the reply.
+        key: Key,
         /// Echoed in the reply.
         id: u64,
         /// How to compute it.
@@ -248,7 +133,7 @@ pub enum Job {
 /// A reply from the worker.
 pub enum Reply {
     /// A model loaded (its metadata and path) or why it did not.
-    Model(Result<(Metadata, PathBuf), String>),
+    Model(Result<(Metadata, PathBuf), InferError>),
     /// The codes of pair `generation` at `frame`.
     Codes {
         /// As in the request.
@@ -256,18 +141,16 @@ pub enum Reply {
         /// As in the request (0 without a motion).
         frame: usize,
         /// The codes, or why not.
-        codes: Result<Codes, String>,
+        codes: Result<Codes, InferError>,
     },
     /// Result `id`.
     Result {
         /// As in the request.
-        generation: u64,
-        /// As in the request.
-        frame: usize,
+        key: Key,
         /// As in the request.
         id: u64,
         /// The re-posed b, or why not.
-        result: Result<Arc<Mesh>, String>,
+        result: Result<Arc<Mesh>, InferError>,
         /// Time in the model or the solver.
         elapsed: Duration,
     },
@@ -324,7 +207,7 @@ struct Pending {
     model: Option<PathBuf>,
     pair: Option<(u64, Arc<Mesh>, Arc<Mesh>)>,
     frame: Option<(u64, usize, Arc<Mesh>)>,
-    result: Option<(u64, usize, u64, Request)>,
+    result: Option<(Key, u64, Request)>,
 }
 
 impl Pending {
@@ -344,28 +227,44 @@ impl Pending {
                 frame,
                 pose,
             } => self.frame = Some((generation, frame, pose)),
-            Job::Result {
-                generation,
-                frame,
-                id,
-                request,
-            } => self.result = Some((generation, frame, id, request)),
+            Job::Result { key, id, request } => self.result = Some((key, id, request)),
         }
     }
 }
 
-/// The worker's pair: its generation, a, b, and its geometric side once asked for.
+/// The worker's pair: its generation, a, the pipeline onto b, and a's rotations once asked
+/// for.
 struct Pair {
     generation: u64,
     /// The frame of the motion a is (0 without one).
     frame: usize,
     pose: Arc<Mesh>,
-    shape: Arc<Mesh>,
-    geometric: Geometric,
+    pipeline: Pipeline,
+    rotations: Option<Vec<DMat3>>,
+}
+
+impl Pair {
+    /// The result `request` asks for.
+    fn result(&mut self, request: &Request) -> Result<Mesh, InferError> {
+        match request {
+            Request::Model { code, refine } => {
+                self.pipeline.set_refine(*refine);
+                self.pipeline.decode(code)
+            }
+            Request::Geometric { blend } => {
+                if self.rotations.is_none() {
+                    self.rotations = Some(self.pipeline.rotations(&self.pose)?);
+                }
+                let rotations = self.rotations.as_deref().expect("just computed");
+                self.pipeline
+                    .blend(&self.pose, rotations, f64::from(*blend))
+            }
+        }
+    }
 }
 
 fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl Fn()) {
-    let mut transfer: Option<Transfer> = None;
+    let mut model: Option<Arc<Model>> = None;
     let mut pair: Option<Pair> = None;
     while let Ok(first) = inbox.recv() {
         let mut pending = Pending::default();
@@ -383,10 +282,15 @@ fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl
             notify();
         };
         if let Some(path) = pending.model {
-            match Transfer::load(&path, device) {
-                Ok(t) => {
-                    send(Reply::Model(Ok((t.metadata().clone(), path))));
-                    transfer = Some(t);
+            match Model::load(&path, device) {
+                Ok(loaded) => {
+                    send(Reply::Model(Ok((loaded.metadata().clone(), path))));
+                    let loaded = Arc::new(loaded);
+                    // The pair keeps b's factorisations and takes the new model.
+                    if let Some(pair) = &mut pair {
+                        pair.pipeline.set_model(ModelSource::Loaded(loaded.clone()));
+                    }
+                    model = Some(loaded);
                 }
                 Err(e) => send(Reply::Model(Err(e))),
             }
@@ -395,39 +299,35 @@ fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl
             pair = Some(Pair {
                 generation,
                 frame: 0,
-                geometric: Geometric::new(pose.clone(), shape.clone()),
                 pose,
-                shape,
+                pipeline: pipeline(shape, model.clone(), true),
+                rotations: None,
             });
         }
         let Some(pair) = &mut pair else { continue };
         if let Some((generation, frame, pose)) = pending.frame
             && generation == pair.generation
         {
-            pair.geometric = pair.geometric.with_pose(pose.clone());
             pair.pose = pose;
             pair.frame = frame;
+            pair.rotations = None;
             reencode = true;
         }
-        if let (Some(t), true) = (&transfer, reencode) {
+        if let (Some(_), true) = (&model, reencode) {
             send(Reply::Codes {
                 generation: pair.generation,
                 frame: pair.frame,
-                codes: t.encode(&pair.pose, &pair.shape),
+                codes: pair.pipeline.codes(&pair.pose),
             });
         }
-        if let Some((g, frame, id, request)) = pending.result
-            && g == pair.generation
-            && frame == pair.frame
+        if let Some((key, id, request)) = pending.result
+            && key.generation == pair.generation
+            && key.frame == pair.frame
         {
             let start = Instant::now();
-            let result = pair
-                .geometric
-                .result(transfer.as_ref(), &request)
-                .map(Arc::new);
+            let result = pair.result(&request).map(Arc::new);
             send(Reply::Result {
-                generation: g,
-                frame,
+                key,
                 id,
                 result,
                 elapsed: start.elapsed(),

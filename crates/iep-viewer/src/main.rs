@@ -11,27 +11,28 @@ use std::time::Duration;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use iep_geom::Sequence;
-use iep_infer::Device;
+use iep_infer::{Device, Method, Model, Route, bundled};
 use iep_viewer::app::{Options, ViewerApp};
 use iep_viewer::camera::OrbitCamera;
-use iep_viewer::inference::{Geometric, Transfer};
+use iep_viewer::inference::{pipeline, result_for};
 use iep_viewer::offscreen::Offscreen;
 use iep_viewer::role::{PerRole, Role};
-use iep_viewer::scene::{ColourMap, Controls, Loaded, Method, Scene};
+use iep_viewer::scene::{ColourMap, Controls, Loaded, Scene};
 
 #[derive(Parser, Debug)]
 #[command(version, about)]
 struct Cli {
-    /// The pose source (OBJ or PLY); default: the bundled assets/a.obj.
+    /// The pose source (OBJ or PLY); default: the bundled a.obj (in assets/ beside the
+    /// executable or above it, else in ./assets/).
     pose: Option<PathBuf>,
-    /// The shape source (OBJ or PLY); default: the bundled assets/b.obj.
+    /// The shape source (OBJ or PLY); default: the bundled b.obj.
     shape: Option<PathBuf>,
     /// Play a motion as the pose source: a folder of OBJ/PLY frames in name order, or
     /// FILE.hdf5:KEY (a DFAUST entry); `python -m iep_train.data motion` writes a sample.
     /// With --screenshot, every frame goes into an animated GIF.
     #[arg(long, value_name = "DIR|FILE.hdf5:KEY")]
     motion: Option<String>,
-    /// The TorchScript model; default: the bundled assets/model.pt when it exists.
+    /// The TorchScript model; default: the bundled model.pt when there is one.
     #[arg(long)]
     model: Option<PathBuf>,
     /// Show the meshes without any model (the geometric method still works where a and b
@@ -40,8 +41,8 @@ struct Cli {
     no_model: bool,
     /// geometric (a and b must share faces), model, or auto: geometric where they share
     /// faces, the model otherwise.
-    #[arg(long, default_value = "auto", value_parser = parse_method)]
-    method: MethodChoice,
+    #[arg(long, default_value_t = Method::Auto)]
+    method: Method,
     /// Show the model's raw results, not refined by the geometric transfer onto b.
     #[arg(long)]
     no_refine: bool,
@@ -78,18 +79,6 @@ struct Cli {
     #[arg(long, value_name = "SECONDS", value_parser = parse_seconds,
           conflicts_with_all = ["screenshot", "window_screenshot"])]
     soak: Option<Duration>,
-}
-
-/// `--method`: one method, or `None` for auto.
-type MethodChoice = Option<Method>;
-
-fn parse_method(s: &str) -> Result<MethodChoice, String> {
-    match s {
-        "geometric" => Ok(Some(Method::Geometric)),
-        "model" => Ok(Some(Method::Model)),
-        "auto" => Ok(None),
-        other => Err(format!("{other:?}: methods are geometric, model, auto")),
-    }
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -145,17 +134,6 @@ fn parse_map(s: &str) -> Result<(Role, ColourMap), String> {
     Ok((role, map))
 }
 
-/// The bundled assets: `assets/` of the working folder, else of this repository.
-fn asset(name: &str) -> PathBuf {
-    let local = Path::new("assets").join(name);
-    if local.exists() {
-        return local;
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../assets")
-        .join(name)
-}
-
 fn main() -> Result<()> {
     iep_infer::keep_freed_memory();
     let cli = Cli::parse();
@@ -164,17 +142,18 @@ fn main() -> Result<()> {
         (Some(_), Some(_), Some(_)) => {
             bail!("with --motion, name only the shape source (the motion is the pose source)")
         }
-        (Some(_), one, None) => (asset("a.obj"), one.clone()),
-        (_, pose, shape) => (
-            pose.clone().unwrap_or_else(|| asset("a.obj")),
-            shape.clone(),
-        ),
+        (Some(_), one, None) => (bundled("a.obj")?, one.clone()),
+        (_, Some(pose), shape) => (pose.clone(), shape.clone()),
+        (_, None, shape) => (bundled("a.obj")?, shape.clone()),
     };
-    let shape = shape.unwrap_or_else(|| asset("b.obj"));
+    let shape = match shape {
+        Some(shape) => shape,
+        None => bundled("b.obj")?,
+    };
     let model = match (&cli.model, cli.no_model) {
         (Some(m), _) => Some(m.clone()),
         (None, true) => None,
-        (None, false) => Some(asset("model.pt")).filter(|p| p.exists()),
+        (None, false) => bundled("model.pt").ok(),
     };
     if let Some(out) = &cli.screenshot {
         return screenshot(&cli, &pose, &shape, model.as_deref(), out);
@@ -250,20 +229,19 @@ fn screenshot(
         shape: shape.clone(),
         result: None,
     };
-    let method = cli
-        .method
-        .unwrap_or_else(|| scene(&poses[0]).default_method());
+    let route = scene(&poses[0]).route(cli.method)?;
     // A model named on the command line is checked even where the geometric method makes the
     // picture: a broken file is an error, not silently ignored.
-    let transfer = match (model, method == Method::Model || cli.model.is_some()) {
-        (Some(path), true) => Some(Transfer::load(path, cli.device).map_err(anyhow::Error::msg)?),
+    let model = match (model, route == Route::Model || cli.model.is_some()) {
+        (Some(path), true) => Some(Arc::new(Model::load(path, cli.device)?)),
         _ => None,
     };
-    if method == Method::Model && transfer.is_none() {
-        eprintln!("no model (assets/model.pt is missing): the result view stays empty");
+    if route == Route::Model && model.is_none() {
+        eprintln!("no model (no bundled model.pt): the result view stays empty");
     }
+    let has_model = model.is_some();
     // b's factorisations are shared by every frame.
-    let geometric = Geometric::new(poses[0].mesh.clone(), shape.mesh.clone());
+    let mut pipeline = pipeline(shape.mesh.clone(), model, !cli.no_refine);
     let controls = Controls {
         blend: cli.blend,
         ..Controls::reset(0)
@@ -272,14 +250,9 @@ fn screenshot(
         .iter()
         .map(|pose| {
             // With the model asked for and none there, the result view stays empty.
-            let result = match (method, &transfer) {
-                (Method::Model, None) => None,
-                _ => Some(
-                    geometric
-                        .with_pose(pose.mesh.clone())
-                        .result_for(transfer.as_ref(), method, &controls, !cli.no_refine)
-                        .map_err(anyhow::Error::msg)?,
-                ),
+            let result = match (route, has_model) {
+                (Route::Model, false) => None,
+                _ => Some(result_for(&mut pipeline, &pose.mesh, route, &controls)?),
             };
             Ok(Scene {
                 result: result.map(Arc::new),

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use iep_geom::{Connectivity, GeodesicGraph, Mesh, Sequence};
-use iep_infer::{PoseCode, PosePca};
+use iep_infer::{InferError, Method, PoseCode, PosePca, PoseSource, Route};
 
 use crate::colormap::{self, Legend};
 use crate::role::Role;
@@ -77,26 +77,6 @@ impl Colouring {
             legend: None,
             values: None,
             note,
-        }
-    }
-}
-
-/// How the result is computed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Method {
-    /// The transfer through vertex correspondence (iep-geom's ARAP): a and b must share faces;
-    /// no model needed.
-    Geometric,
-    /// The learned model (any two meshes).
-    Model,
-}
-
-impl Method {
-    /// The selector's name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Geometric => "geometric (shared faces)",
-            Method::Model => "model",
         }
     }
 }
@@ -224,30 +204,21 @@ impl Scene {
             )
     }
 
-    /// Ok when a and b share their faces (one vertex order), so that the geometric method
-    /// applies; otherwise how they differ.
-    pub fn shared_faces(&self) -> Result<(), String> {
-        self.pose
-            .mesh
-            .same_topology(&self.shape.mesh)
-            .map_err(|e| e.to_string())
-    }
-
-    /// The geometric method where a and b share faces, the model otherwise.
+    /// The route `method` takes for this pair (iep-infer's one policy, [`Method::route`]):
+    /// geometric where a and b share faces, the model otherwise; the geometric method on a
+    /// pair that does not share faces is an error saying how they differ.
     ///
     /// ```
-    /// use iep_viewer::scene::{Loaded, Method, Scene};
+    /// use iep_infer::{Method, Route};
+    /// use iep_viewer::scene::{Loaded, Scene};
     /// let sphere = std::sync::Arc::new(iep_geom::primitives::icosphere(1));
     /// let loaded = Loaded { mesh: sphere, path: "sphere".into() };
     /// let scene = Scene { pose: loaded.clone(), shape: loaded, result: None };
-    /// assert_eq!(scene.default_method(), Method::Geometric);
+    /// assert_eq!(scene.route(Method::Auto).unwrap(), Route::Geometric);
+    /// assert_eq!(scene.route(Method::Model).unwrap(), Route::Model);
     /// ```
-    pub fn default_method(&self) -> Method {
-        if self.shared_faces().is_ok() {
-            Method::Geometric
-        } else {
-            Method::Model
-        }
+    pub fn route(&self, method: Method) -> Result<Route, InferError> {
+        method.route(&PoseSource::Mesh(self.pose.mesh.clone()), &self.shape.mesh)
     }
 
     /// Exchanges a and b (identity swap); the old result no longer applies.

@@ -13,7 +13,8 @@ use crate::role::{PerRole, Role};
 pub struct Views {
     targets: PerRole<ViewTarget>,
     uniforms: PerRole<ViewUniforms>,
-    meshes: PerRole<Option<(GpuMesh, usize)>>,
+    /// Each view's buffers and the mesh they were made for (whose faces they hold).
+    meshes: PerRole<Option<(GpuMesh, Mesh)>>,
     size: (u32, u32),
 }
 
@@ -49,8 +50,9 @@ impl Views {
         &self.targets[role]
     }
 
-    /// Shows `mesh` with `colours` in a view (`None` empties it). Buffers are reused when the
-    /// vertex count is unchanged.
+    /// Shows `mesh` with `colours` in a view (`None` empties it). Buffers are reused, and only
+    /// the vertices rewritten, when the mesh has the faces of the one shown (a slider step);
+    /// other faces (another body model of the same vertex count) get new buffers.
     pub fn set_mesh(
         &mut self,
         device: &wgpu::Device,
@@ -61,11 +63,11 @@ impl Views {
         let entry = &mut self.meshes[role];
         match (mesh, entry.as_ref()) {
             (None, _) => *entry = None,
-            (Some((m, colours)), Some((gpu, n))) if *n == m.vertex_count() => {
+            (Some((m, colours)), Some((gpu, shown))) if shown.same_topology(m).is_ok() => {
                 gpu.update(queue, m, colours);
             }
             (Some((m, colours)), _) => {
-                *entry = Some((GpuMesh::new(device, m, colours), m.vertex_count()));
+                *entry = Some((GpuMesh::new(device, m, colours), m.clone()));
             }
         }
     }

@@ -8,9 +8,9 @@ use std::process::Command;
 use std::sync::Arc;
 
 use common::{assert_lit_mesh, asset, changed_fraction, coverage, model, view};
-use iep_infer::Device;
+use iep_infer::{Device, Method, Model, Route};
 use iep_viewer::camera::OrbitCamera;
-use iep_viewer::inference::{Geometric, Transfer};
+use iep_viewer::inference::{pipeline, result_for};
 use iep_viewer::offscreen::Offscreen;
 use iep_viewer::render::BACKGROUND;
 use iep_viewer::role::{PerRole, Role};
@@ -32,11 +32,10 @@ fn scene() -> Scene {
 #[test]
 fn three_lit_views_and_the_pose_slider_moves_only_the_result() {
     let mut scene = scene();
-    let transfer = Transfer::load(&model(), Device::Cpu).unwrap();
-    let codes = transfer
-        .encode(&scene.pose.mesh, &scene.shape.mesh)
-        .unwrap();
-    let pca = &transfer.metadata().pose_pca;
+    let model = Arc::new(Model::load(model(), Device::Cpu).unwrap());
+    let mut raw = pipeline(scene.shape.mesh.clone(), Some(model.clone()), false);
+    let codes = raw.codes(&scene.pose.mesh).unwrap();
+    let pca = &model.metadata().pose_pca;
     let mut offscreen = Offscreen::new(W, H).unwrap();
     let (min, max) = scene.bounds();
     let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
@@ -48,7 +47,7 @@ fn three_lit_views_and_the_pose_slider_moves_only_the_result() {
             ..Controls::reset(0)
         };
         let code = controls.code(&codes.pose, &codes.shape, pca);
-        scene.result = Some(Arc::new(transfer.decode(&code, &scene.shape.mesh).unwrap()));
+        scene.result = Some(Arc::new(raw.decode(&code).unwrap()));
         offscreen.set_scene(&scene, PerRole::default());
         let image = offscreen.render(&camera, false).unwrap();
         assert_eq!(image.dimensions(), (3 * W, H));
@@ -89,10 +88,18 @@ fn overlap(a: &[bool], b: &[bool]) -> f64 {
 #[test]
 fn the_geometric_method_shows_b_in_the_pose_of_a_without_a_model() {
     let mut scene = scene();
-    assert!(scene.shared_faces().is_ok());
-    let geometric = Geometric::new(scene.pose.mesh.clone(), scene.shape.mesh.clone());
+    assert_eq!(scene.route(Method::Auto).unwrap(), Route::Geometric);
+    let mut onto_b = pipeline(scene.shape.mesh.clone(), None, true);
+    let pose = scene.pose.mesh.clone();
+    let mut blend = move |blend: f32| {
+        let controls = Controls {
+            blend,
+            ..Controls::reset(0)
+        };
+        result_for(&mut onto_b, &pose, Route::Geometric, &controls).unwrap()
+    };
     // At 1 it is the correspondence transfer itself.
-    let full = geometric.blend(1.0).unwrap();
+    let full = blend(1.0);
     let direct = iep_geom::correspondence_transfer(
         &scene.pose.mesh,
         &scene.shape.mesh,
@@ -108,8 +115,8 @@ fn the_geometric_method_shows_b_in_the_pose_of_a_without_a_model() {
     assert!(gap < 1e-5, "{gap}");
 
     let mut offscreen = Offscreen::new(W, H).unwrap();
-    let mut render = |scene: &mut Scene, blend: f32| {
-        scene.result = Some(Arc::new(geometric.blend(blend).unwrap()));
+    let mut render = |scene: &mut Scene, t: f32| {
+        scene.result = Some(Arc::new(blend(t)));
         let (min, max) = scene.bounds();
         let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
         offscreen.set_scene(scene, PerRole::default());
@@ -131,19 +138,57 @@ fn the_geometric_method_shows_b_in_the_pose_of_a_without_a_model() {
 #[test]
 fn refining_the_models_result_restores_the_body_of_b() {
     let scene = scene();
-    let transfer = Transfer::load(&model(), Device::Cpu).unwrap();
-    let codes = transfer
-        .encode(&scene.pose.mesh, &scene.shape.mesh)
-        .unwrap();
-    let raw = transfer.decode(&codes.pose, &scene.shape.mesh).unwrap();
-    let geometric = Geometric::new(scene.pose.mesh.clone(), scene.shape.mesh.clone());
-    let refined = geometric.refine(&raw).unwrap();
+    let model = Arc::new(Model::load(model(), Device::Cpu).unwrap());
+    let onto_b = |refine| pipeline(scene.shape.mesh.clone(), Some(model.clone()), refine);
+    let codes = onto_b(false).codes(&scene.pose.mesh).unwrap();
+    let raw = onto_b(false).decode(&codes.pose).unwrap();
+    let refined = onto_b(true).decode(&codes.pose).unwrap();
     let edges = |m: &iep_geom::Mesh| iep_geom::edge_length_error(m, &scene.shape.mesh).unwrap();
     assert!(
         edges(&refined) < 0.5 * edges(&raw),
         "edge-length error {} raw, {} refined",
         edges(&raw),
         edges(&refined)
+    );
+}
+
+#[test]
+fn a_mesh_of_the_same_vertex_count_and_other_faces_is_drawn_with_its_own_faces() {
+    // Two meshes on one set of vertices: the sphere, and its upper half's faces only (another
+    // body model of 6,890 vertices, dropped on a view, is the case met in use).
+    let sphere = iep_geom::primitives::icosphere(3);
+    let upper: Vec<[u32; 3]> = sphere
+        .faces()
+        .iter()
+        .copied()
+        .filter(|f| f.iter().all(|&v| sphere.positions()[v as usize].z > -0.2))
+        .collect();
+    let half = iep_geom::Mesh::new(sphere.positions().to_vec(), upper).unwrap();
+    assert_eq!(half.vertex_count(), sphere.vertex_count());
+    let loaded = |mesh: &iep_geom::Mesh| Loaded {
+        mesh: Arc::new(mesh.clone()),
+        path: "test".into(),
+    };
+    let scene = |mesh| Scene {
+        pose: loaded(mesh),
+        shape: loaded(mesh),
+        result: None,
+    };
+    let (min, max) = scene(&sphere).bounds();
+    let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
+    let mut reused = Offscreen::new(W, H).unwrap();
+    reused.set_scene(&scene(&sphere), PerRole::default());
+    reused.set_scene(&scene(&half), PerRole::default());
+    let mut fresh = Offscreen::new(W, H).unwrap();
+    fresh.set_scene(&scene(&half), PerRole::default());
+    let [a, b] = [&reused, &fresh].map(|o| o.render(&camera, false).unwrap());
+    let differ = changed_fraction(&view(&a, 0), &view(&b, 0));
+    assert!(differ < 0.001, "{differ:.3} of the pixels differ from a fresh upload");
+    fresh.set_scene(&scene(&sphere), PerRole::default());
+    let sphere_image = fresh.render(&camera, false).unwrap();
+    assert!(
+        changed_fraction(&view(&sphere_image, 0), &view(&b, 0)) > 0.05,
+        "the two meshes must look different for this test to mean anything"
     );
 }
 

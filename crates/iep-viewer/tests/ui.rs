@@ -14,9 +14,10 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use iep_geom::Mesh;
 use iep_infer::Device;
+use iep_infer::{Method, Route};
 use iep_viewer::app::{Options, ViewerApp};
 use iep_viewer::role::Role;
-use iep_viewer::scene::{ColourMap, Controls, Method};
+use iep_viewer::scene::{ColourMap, Controls};
 
 /// The label of the blend slider with the geometric method (the panel's words).
 const BLEND: &str = "blend rotations b to a";
@@ -31,7 +32,7 @@ fn viewer(pose: &Path, shape: &Path, model: Option<PathBuf>) -> Harness<'static,
         motion: None,
         shape: shape.to_path_buf(),
         model,
-        method: None,
+        method: Method::Auto,
         refine: true,
         device: Device::Cpu,
         window_screenshot: None,
@@ -141,7 +142,7 @@ fn max_distance(a: &Mesh, b: &Mesh) -> f32 {
 fn dragging_the_blend_slider_requests_and_shows_a_new_result() {
     let mut h = viewer(&asset("a.obj"), &asset("b.obj"), None);
     settle(&mut h);
-    assert_eq!(h.state().method(), Method::Geometric, "a and b share faces");
+    assert_eq!(h.state().method(), Route::Geometric, "a and b share faces");
     let before = h.state().scene().result.clone().unwrap();
     let pixels_before = result_view(&mut h);
     let (sent_before, _) = h.state().requests();
@@ -256,7 +257,7 @@ fn a_mesh_of_another_vertex_count_dropped_on_the_shape_view_is_transferred_by_th
     assert_eq!(h.state().scene().shape.path, hand);
     assert_eq!(
         h.state().method(),
-        Method::Model,
+        Route::Model,
         "a and the hand share no faces"
     );
     wait_for(&mut h, "result on the hand", |app| {

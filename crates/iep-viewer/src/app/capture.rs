@@ -23,11 +23,11 @@ impl ViewerApp {
         };
         ctx.request_repaint();
         let settled = match (self.method, &self.model) {
-            (Method::Geometric, _) | (Method::Model, ModelState::Ready { .. }) => {
+            (Route::Geometric, _) | (Route::Model, ModelState::Ready { .. }) => {
                 self.scene.result.is_some()
             }
-            (Method::Model, ModelState::Missing(_)) => true,
-            (Method::Model, ModelState::Loading(_)) => false,
+            (Route::Model, ModelState::Missing(_)) => true,
+            (Route::Model, ModelState::Loading(_)) => false,
         };
         if !settled || self.screenshot_requested || self.colourings.iter().any(|(_, c)| c.is_none())
         {

@@ -6,9 +6,10 @@ use std::collections::HashMap;
 use std::sync::mpsc::TryRecvError;
 
 use iep_geom::Sequence;
+use iep_infer::{Batch, InferError, Model};
 
 use super::*;
-use crate::inference::{Geometric, Transfer};
+use crate::inference::{pipeline, result_for};
 use crate::scene::Controls;
 
 /// The glTF file's frame rate is the timeline's.
@@ -19,7 +20,7 @@ enum Progress {
     /// Frames written so far.
     Frames(usize),
     /// The folder written, or why not.
-    Done(Result<PathBuf, String>),
+    Done(Result<PathBuf, InferError>),
 }
 
 /// An export under way.
@@ -33,7 +34,7 @@ pub(super) struct Export {
 struct Work {
     sequence: Arc<Sequence>,
     shape: Arc<Mesh>,
-    method: Method,
+    method: Route,
     controls: Controls,
     refine: bool,
     model: Option<(PathBuf, Device)>,
@@ -44,36 +45,37 @@ struct Work {
 
 impl Work {
     /// Retargets and writes every frame, reporting each; then the glTF file.
-    fn run(self, report: &dyn Fn(Progress)) -> Result<PathBuf, String> {
-        std::fs::create_dir_all(&self.out)
-            .map_err(|e| format!("{}: cannot create the folder: {e}", self.out.display()))?;
-        let transfer = match (&self.model, self.method) {
-            (Some((path, device)), Method::Model) => Some(Transfer::load(path, *device)?),
-            (None, Method::Model) => return Err("exporting with the model needs a model".into()),
+    fn run(self, report: &dyn Fn(Progress)) -> Result<PathBuf, InferError> {
+        let model = match (&self.model, self.method) {
+            (Some((path, device)), Route::Model) => Some(Arc::new(Model::load(path, *device)?)),
+            // Without a model, the model's route says there is none.
             _ => None,
         };
-        let frames = self.sequence.frames();
-        let base = Geometric::new(Arc::new(frames[0].clone()), self.shape.clone());
-        let mut results = Vec::with_capacity(frames.len());
-        for (k, frame) in frames.iter().enumerate() {
-            let result = match self.cached.get(&k) {
-                Some(mesh) => mesh.as_ref().clone(),
-                None => base.with_pose(Arc::new(frame.clone())).result_for(
-                    transfer.as_ref(),
-                    self.method,
-                    &self.controls,
-                    self.refine,
-                )?,
-            };
-            let name = &self.sequence.names()[k];
-            iep_geom::save_mesh(self.out.join(format!("{name}.obj")), &result)
-                .map_err(|e| e.to_string())?;
-            results.push(result);
-            report(Progress::Frames(k + 1));
-        }
+        let mut pipeline = pipeline(self.shape.clone(), model, self.refine);
+        let jobs: Vec<iep_infer::Job> = self
+            .sequence
+            .names()
+            .iter()
+            .map(|name| iep_infer::Job {
+                name: name.clone(),
+                origin: format!("{}, frame {name}", self.sequence.source()),
+            })
+            .collect();
         let glb = self.out.join(GLB_NAME);
-        iep_geom::io::write_motion_glb(&glb, &results, self.sequence.names(), self.fps)
-            .map_err(|e| e.to_string())?;
+        let batch = Batch {
+            out: &self.out,
+            skip_existing: false,
+            glb: Some((&glb, self.fps)),
+        };
+        let frames = self.sequence.frames();
+        batch.write(
+            &jobs,
+            |k| match self.cached.get(&k) {
+                Some(mesh) => Ok(mesh.as_ref().clone()),
+                None => result_for(&mut pipeline, &frames[k], self.method, &self.controls),
+            },
+            |done, _| report(Progress::Frames(done)),
+        )?;
         Ok(self.out)
     }
 }

@@ -10,14 +10,14 @@ use std::time::{Duration, Instant};
 use eframe::egui;
 use eframe::egui_wgpu::RenderState;
 use iep_geom::Mesh;
-use iep_infer::{Device, Metadata};
+use iep_infer::{Codes, Device, Metadata, Method, Route};
 
 use crate::camera::OrbitCamera;
 use crate::colormap::Legend;
-use crate::inference::{Codes, Job, Reply, Request, Worker};
+use crate::inference::{Job, Key, Reply, Request, Worker};
 use crate::render::Renderer;
 use crate::role::{PerRole, Role};
-use crate::scene::{ColourMap, Colouring, Controls, Loaded, Method, Scene};
+use crate::scene::{ColourMap, Colouring, Controls, Loaded, Scene};
 use crate::views::Views;
 use capture::Measure;
 use export::Export;
@@ -51,8 +51,8 @@ pub struct Options {
     pub shape: PathBuf,
     /// The model, if any.
     pub model: Option<PathBuf>,
-    /// The method asked for; `None`: geometric where a and b share faces, the model otherwise.
-    pub method: Option<Method>,
+    /// The method asked for (auto: geometric where a and b share faces, the model otherwise).
+    pub method: Method,
     /// Refine the model's results by the geometric transfer onto b (b's edges, the result's
     /// pose).
     pub refine: bool,
@@ -116,10 +116,10 @@ pub struct ViewerApp {
     colourings: PerRole<Option<Colouring>>,
     wireframe: bool,
     controls: Controls,
-    /// The method in use for the current pair.
-    method: Method,
-    /// The method the user asked for, kept across pairs (`None`: the pair's default).
-    preferred: Option<Method>,
+    /// The route the current pair's results take.
+    method: Route,
+    /// The method the user asked for, kept across pairs.
+    preferred: Method,
     /// Refine the model's results by the geometric transfer onto b.
     refine: bool,
     model: ModelState,
@@ -196,7 +196,7 @@ impl ViewerApp {
             colourings: PerRole::default(),
             wireframe: false,
             controls: Controls::reset(0),
-            method: Method::Model,
+            method: Route::Model,
             preferred: options.method,
             refine: options.refine,
             model,
@@ -250,8 +250,8 @@ impl ViewerApp {
         &self.controls
     }
 
-    /// The method in use for the current pair.
-    pub fn method(&self) -> Method {
+    /// The route the current pair's results take.
+    pub fn method(&self) -> Route {
         self.method
     }
 
@@ -316,14 +316,10 @@ impl ViewerApp {
         self.codes = None;
         self.scene.result = None;
         self.colourings = PerRole::default();
-        let shared = self.scene.shared_faces();
-        if let (Some(Method::Geometric), Err(why)) = (self.preferred, &shared) {
-            self.status.message = Some(format!("the geometric method needs shared faces ({why})"));
-        }
-        self.method = match (self.preferred, shared) {
-            (Some(Method::Model), _) | (_, Err(_)) => Method::Model,
-            (Some(Method::Geometric) | None, Ok(())) => Method::Geometric,
-        };
+        self.method = self.scene.route(self.preferred).unwrap_or_else(|why| {
+            self.status.message = Some(why.to_string());
+            Route::Model
+        });
         self.worker.send(Job::Pair {
             generation: self.requests.generation,
             pose: self.scene.pose.mesh.clone(),
@@ -340,8 +336,8 @@ impl ViewerApp {
     }
 
     /// The user chose a method.
-    fn choose_method(&mut self, method: Method) {
-        self.preferred = Some(method);
+    fn choose_method(&mut self, method: Route) {
+        self.preferred = Method::from(method);
         self.method = method;
         self.forget_frames();
         self.scene.result = None;
@@ -432,7 +428,7 @@ impl ViewerApp {
                     }
                     if role == Role::Result && self.scene.result.is_none() {
                         let why = match (&self.method, &self.model) {
-                            (Method::Model, ModelState::Missing(why)) => why.as_str(),
+                            (Route::Model, ModelState::Missing(why)) => why.as_str(),
                             _ => "computing …",
                         };
                         ui.painter().text(

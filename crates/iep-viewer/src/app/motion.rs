@@ -103,13 +103,15 @@ impl ViewerApp {
         self.codes = None;
         match cached {
             Some(mesh) => self.set_result(mesh),
-            None if self.method == Method::Geometric => self.request_result(),
+            None if self.method == Route::Geometric => self.request_result(),
             None => {}
         }
     }
 
-    /// Results computed so far no longer hold (the controls, the method or b changed).
+    /// Results computed so far no longer hold (the controls, the method or b changed): the
+    /// cache is emptied, and results asked for before now are not cached when they come.
     pub(super) fn forget_frames(&mut self) {
+        self.requests.epoch += 1;
         if let Some(motion) = &mut self.motion {
             motion.cache.clear();
         }

@@ -59,7 +59,7 @@ pub(super) enum Action {
     /// The controls changed: ask for a new result.
     Transfer,
     /// Use another method for the pair.
-    ChooseMethod(Method),
+    ChooseMethod(Route),
     /// Swap a and b.
     Swap,
     /// Frame the meshes.
@@ -128,21 +128,23 @@ impl ViewerApp {
         }
         ui.separator();
         ui.heading("Method");
-        let shared = self.scene.shared_faces();
+        let shared = self.scene.route(Method::Geometric);
         let mut chosen = self.method;
         ui.add_enabled_ui(shared.is_ok(), |ui| {
-            ui.radio_value(&mut chosen, Method::Geometric, Method::Geometric.name())
+            ui.radio_value(&mut chosen, Route::Geometric, Route::Geometric.name())
                 .on_hover_text("ARAP through vertex correspondence: b's own edges, a's rotations")
-                .on_disabled_hover_text(format!(
-                    "a and b must share faces: {}",
-                    shared.as_ref().err().map_or("", String::as_str)
-                ));
+                .on_disabled_hover_text(
+                    shared
+                        .as_ref()
+                        .err()
+                        .map_or(String::new(), ToString::to_string),
+                );
         });
         ui.horizontal(|ui| {
-            ui.radio_value(&mut chosen, Method::Model, Method::Model.name());
+            ui.radio_value(&mut chosen, Route::Model, Route::Model.name());
             let refine = ui
                 .add_enabled(
-                    chosen == Method::Model,
+                    chosen == Route::Model,
                     egui::Checkbox::new(&mut self.refine, "refine"),
                 )
                 .on_hover_text("restore b's body: b's own edges, turned as the model's result is");
@@ -156,13 +158,13 @@ impl ViewerApp {
         ui.separator();
         let model_ready = matches!(self.model, ModelState::Ready { .. }) && self.codes.is_some();
         let (heading, blend_text, blend_hover) = match self.method {
-            Method::Geometric => (
+            Route::Geometric => (
                 "Pose",
                 "blend rotations b to a",
                 "each vertex's rotation from identity (0: b as it is) to a's (1); outside \
                  [0, 1] extrapolates",
             ),
-            Method::Model => (
+            Route::Model => (
                 "Pose code",
                 "blend b to a",
                 "0: b's own pose code, 1: a's; outside [0, 1] extrapolates",
@@ -170,7 +172,7 @@ impl ViewerApp {
         };
         ui.heading(heading);
         let mut changed = false;
-        ui.add_enabled_ui(self.method == Method::Geometric || model_ready, |ui| {
+        ui.add_enabled_ui(self.method == Route::Geometric || model_ready, |ui| {
             changed |= ui
                 .add(
                     egui::Slider::new(&mut self.controls.blend, Controls::BLEND_RANGE)
@@ -178,7 +180,7 @@ impl ViewerApp {
                 )
                 .on_hover_text(blend_hover)
                 .changed();
-            ui.add_enabled_ui(self.method == Method::Model, |ui| {
+            ui.add_enabled_ui(self.method == Route::Model, |ui| {
                 for (k, value) in self.controls.pca.iter_mut().enumerate() {
                     changed |= ui
                         .add(

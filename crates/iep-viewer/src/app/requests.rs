@@ -9,6 +9,9 @@ use super::*;
 pub(super) struct Requests {
     /// Bumped for every new pair; replies for an older pair are dropped.
     pub(super) generation: u64,
+    /// Bumped whenever the controls or the method change: a reply of an older epoch is shown
+    /// (the newest is on its way) but never cached for the motion.
+    pub(super) epoch: u64,
     /// The id of the last request sent.
     pub(super) next_id: u64,
     /// The id of the result on screen.
@@ -29,14 +32,31 @@ pub(super) struct Timings {
     pub(super) latency: Option<Duration>,
 }
 
+impl Requests {
+    /// The key of a request for `frame` made now.
+    pub(super) fn key(&self, frame: usize) -> Key {
+        Key {
+            generation: self.generation,
+            epoch: self.epoch,
+            frame,
+        }
+    }
+
+    /// Whether a reply for `key` may be kept for its frame of the motion: it was computed
+    /// for this pair with the controls and method now in use.
+    pub(super) fn cacheable(&self, key: Key) -> bool {
+        key.generation == self.generation && key.epoch == self.epoch
+    }
+}
+
 impl ViewerApp {
     /// Asks for the result of the current method and controls.
     pub(super) fn request_result(&mut self) {
         let request = match self.method {
-            Method::Geometric => Request::Geometric {
+            Route::Geometric => Request::Geometric {
                 blend: self.controls.blend,
             },
-            Method::Model => {
+            Route::Model => {
                 let (Some(codes), ModelState::Ready { metadata, .. }) = (&self.codes, &self.model)
                 else {
                     return;
@@ -54,8 +74,7 @@ impl ViewerApp {
             .sent
             .push((self.requests.next_id, Instant::now()));
         self.worker.send(Job::Result {
-            generation: self.requests.generation,
-            frame: self.frame(),
+            key: self.requests.key(self.frame()),
             id: self.requests.next_id,
             request,
         });
@@ -76,7 +95,7 @@ impl ViewerApp {
                     if let ModelState::Loading(path) = &self.model {
                         self.model = ModelState::Missing(format!("{}: unusable", path.display()));
                     }
-                    self.status.error = Some(e);
+                    self.status.error = Some(e.to_string());
                 }
                 Reply::Codes {
                     generation,
@@ -90,19 +109,18 @@ impl ViewerApp {
                             .motion
                             .as_ref()
                             .is_some_and(|m| m.cache.contains_key(&m.frame));
-                        if self.method == Method::Model && !cached {
+                        if self.method == Route::Model && !cached {
                             self.request_result();
                         }
                     }
-                    Err(e) => self.status.error = Some(e),
+                    Err(e) => self.status.error = Some(e.to_string()),
                 },
                 Reply::Result {
-                    generation,
-                    frame,
+                    key,
                     id,
                     result,
                     elapsed,
-                } if generation == self.requests.generation && id > self.requests.shown_id => {
+                } if key.generation == self.requests.generation && id > self.requests.shown_id => {
                     // This reply answers its request and every older one (the worker skips
                     // to the newest), whether it brings a mesh or an error.
                     self.requests.shown_id = id;
@@ -115,14 +133,16 @@ impl ViewerApp {
                             if let Some((_, at)) = sent {
                                 self.timings.latency = Some(at.elapsed());
                             }
-                            if let Some(motion) = &mut self.motion {
-                                motion.cache.insert(frame, mesh.clone());
+                            if let Some(motion) = &mut self.motion
+                                && self.requests.cacheable(key)
+                            {
+                                motion.cache.insert(key.frame, mesh.clone());
                             }
-                            if frame == self.frame() {
+                            if key.frame == self.frame() {
                                 self.set_result(mesh);
                             }
                         }
-                        Err(e) => self.status.error = Some(e),
+                        Err(e) => self.status.error = Some(e.to_string()),
                     }
                 }
                 _ => {} // a reply for a pair that is gone
@@ -135,5 +155,24 @@ impl ViewerApp {
         // Maps of b and the result depend on the result.
         self.colourings[Role::Shape] = None;
         self.colourings[Role::Result] = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_result_asked_before_the_controls_changed_is_not_cached() {
+        let mut requests = Requests::default();
+        let before = requests.key(3);
+        assert!(requests.cacheable(before));
+        // What forget_frames does when the controls, the method or b change.
+        requests.epoch += 1;
+        assert!(!requests.cacheable(before), "a stale frame would replay");
+        assert!(requests.cacheable(requests.key(3)));
+        let old_pair = requests.key(3);
+        requests.generation += 1;
+        assert!(!requests.cacheable(old_pair));
     }
 }
