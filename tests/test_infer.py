@@ -6,6 +6,7 @@ Python; `iep` (iep-infer through tch) must give the same within 1e-5, for pose a
 sources of different vertex counts, and keep the shape source's faces."""
 
 import json
+import os
 import subprocess
 import sys
 import warnings
@@ -84,6 +85,16 @@ def test_iep_transfer_agrees_with_python(fixtures: Path, small_shape: Path, tmp_
         np.testing.assert_allclose(got, python_transfer(model, pose, shape), rtol=0, atol=1e-5)
 
 
+def write_points(path: Path, points: np.ndarray) -> Path:
+    """An ASCII PLY of points without faces (a scan)."""
+    header = (
+        f"ply\nformat ascii 1.0\nelement vertex {len(points)}\n"
+        "property float x\nproperty float y\nproperty float z\nend_header\n"
+    )
+    path.write_text(header + "".join(f"{x!r} {y!r} {z!r}\n" for x, y, z in points.tolist()))
+    return path
+
+
 def test_a_point_set_is_a_pose_source_for_the_model(
     fixtures: Path, small_shape: Path, tmp_path: Path
 ) -> None:
@@ -92,12 +103,7 @@ def test_a_point_set_is_a_pose_source_for_the_model(
     refuses it, saying why."""
     model = fixtures / "model.pt"
     pose, _ = iep_geom.load_mesh(REPO / "assets" / "a.obj")
-    points = tmp_path / "scan.ply"
-    header = (
-        f"ply\nformat ascii 1.0\nelement vertex {len(pose)}\n"
-        "property float x\nproperty float y\nproperty float z\nend_header\n"
-    )
-    points.write_text(header + "".join(f"{x!r} {y!r} {z!r}\n" for x, y, z in pose.tolist()))
+    points = write_points(tmp_path / "scan.ply", pose)
     out = tmp_path / "from_points.obj"
     args = ["transfer", "--method", "model", "--no-refine", "--model", str(model)]
     run = iep(*args, "--device", "cpu", "--pose", str(points), "--shape", str(small_shape),
@@ -324,7 +330,9 @@ def test_iep_retarget_puts_a_motion_on_a_body_frame_by_frame(tmp_path: Path) -> 
     results[2].unlink()
     run = iep("retarget", "--motion", str(motion), "--shape", str(b), "--out", str(out),
               "--skip-existing")  # fmt: skip
-    assert run.returncode == 0 and "3 results existed already and were kept, 1 made" in run.stderr, run.stderr
+    assert (
+        run.returncode == 0 and "3 results existed already and were kept, 1 made" in run.stderr
+    ), run.stderr
     assert results[2].exists()
 
     # A broken frame in the middle is named.
@@ -438,9 +446,13 @@ def test_a_copied_executable_finds_the_bundled_model_beside_it(
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
 
+    # An install brings its libtorch along; this one borrows the checkout's (its rpath is
+    # relative to the build folder).
+    env = {**os.environ, "LD_LIBRARY_PATH": str(REPO / ".libtorch" / "lib")}
+
     def run(out: str) -> subprocess.CompletedProcess:
         command = [str(exe), *args, "--out", str(tmp_path / out)]
-        return subprocess.run(command, cwd=elsewhere, capture_output=True, text=True)
+        return subprocess.run(command, cwd=elsewhere, capture_output=True, text=True, env=env)
 
     missing = run("none.obj")
     assert missing.returncode != 0
@@ -450,7 +462,6 @@ def test_a_copied_executable_finds_the_bundled_model_beside_it(
     found = run("found.obj")
     assert found.returncode == 0, found.stderr
     expected = iep(
-        "transfer",
         *args,
         "--model",
         str(fixtures / "model.pt"),
@@ -561,3 +572,51 @@ def test_broken_model_files_are_typed_errors_never_crashes(fixtures: Path, tmp_p
             continue
         assert str(path) in run.stderr and "panicked" not in run.stderr, (what, run.stderr[-2000:])
     assert len(loaded) <= 8, loaded  # almost every corruption is noticed
+
+
+def test_python_transfer_is_the_pipeline_iep_transfer_runs(
+    fixtures: Path, small_shape: Path, tmp_path: Path
+) -> None:
+    """``iep_train.transfer`` makes what ``iep transfer`` makes with the same options: the
+    geometric transfer where the faces are shared, the model refined or raw where not, a
+    point set through the model, and the same refusal of the geometric method on other faces."""
+    import iep_train
+
+    model = str(fixtures / "model.pt")
+    a, b = REPO / "assets" / "a.obj", REPO / "assets" / "b.obj"
+    points = write_points(tmp_path / "points.ply", iep_geom.load_mesh(a)[0][::3])
+    cases = [
+        (a, b, [], {}),
+        (a, small_shape, ["--model", model], {"model": model}),
+        (a, small_shape, ["--model", model, "--no-refine"], {"model": model, "refine": False}),
+        (points, small_shape, ["--model", model], {"model": model}),
+        (a, b, ["--model", model, "--method", "model"], {"model": model, "method": "model"}),
+    ]
+    for k, (pose, shape, flags, options) in enumerate(cases):
+        out = tmp_path / f"cli_{k}.obj"
+        run = iep("transfer", "--pose", str(pose), "--shape", str(shape), "--out", str(out), *flags)
+        assert run.returncode == 0, run.stderr
+        cli, cli_faces = iep_geom.load_mesh(out)
+        got, faces = iep_train.transfer(pose, shape, **options)
+        np.testing.assert_array_equal(faces, cli_faces)
+        np.testing.assert_allclose(got, cli, rtol=0, atol=2e-5, err_msg=f"case {k}: {flags}")
+    # Arrays are taken as files are.
+    v, f = iep_geom.load_mesh(a)
+    got, _ = iep_train.transfer((v, f), iep_geom.load_mesh(b))
+    np.testing.assert_allclose(got, iep_train.transfer(a, b)[0], rtol=0, atol=0)
+
+    run = iep(
+        "transfer",
+        "--method",
+        "geometric",
+        "--pose",
+        str(a),
+        "--shape",
+        str(small_shape),
+        "--out",
+        str(tmp_path / "refused.obj"),
+    )
+    assert run.returncode != 0
+    with pytest.raises(ValueError, match="the geometric method needs a pose source") as refused:
+        iep_train.transfer(a, small_shape, method="geometric")
+    assert str(refused.value) in run.stderr

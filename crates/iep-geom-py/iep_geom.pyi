@@ -38,6 +38,7 @@ __all__ = [
     "patch_geodesics",
     "path_incidence",
     "pmd",
+    "route",
     "save_mesh",
     "smooth",
     "smoothing_group",
@@ -108,6 +109,9 @@ def geodesic_distortion(
 def pmd(a: ArrayLike, b: ArrayLike) -> float: ...
 def disentanglement_error(a: ArrayLike, b: ArrayLike) -> float: ...
 def edge_length_error(a: ArrayLike, b: ArrayLike, f: ArrayLike) -> float: ...
+def route(
+    method: str, p: ArrayLike, fp: ArrayLike | None, s: ArrayLike, fs: ArrayLike
+) -> Literal["geometric", "model"]: ...
 def correspondence_transfer(
     p: ArrayLike,
     s: ArrayLike,

@@ -1,13 +1,36 @@
 //! ARAP: the `Arap` solver class and the pose transfer through vertex correspondence.
 
 use iep_geom::glam::DMat3;
-use iep_geom::{Arap, Constraints, TransferOptions};
+use iep_geom::{Arap, Constraints, Method, Route, TransferOptions};
 use numpy::ndarray::Array3;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArray3, PyArrayLike1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use crate::convert::*;
+
+/// route(method, P, FP, S, FS) -> "geometric" | "model": the route `method` ("geometric",
+/// "model" or "auto") takes for the pose source (P, FP; FP None for a point set) on the shape
+/// source (S, FS), by the one policy `iep` and the viewer follow: geometric where the two
+/// share faces. ValueError for the geometric method on other faces, or another method name.
+#[pyfunction]
+pub(crate) fn route(
+    method: &str,
+    p: Positions<'_>,
+    fp: Option<Faces<'_>>,
+    s: Positions<'_>,
+    fs: Faces<'_>,
+) -> PyResult<&'static str> {
+    let method: Method = method.parse().map_err(to_py_err)?;
+    let pose = fp.map(|fp| mesh(&p, &fp)).transpose()?;
+    let route = method
+        .route(pose.as_ref(), &mesh(&s, &fs)?)
+        .map_err(to_py_err)?;
+    Ok(match route {
+        Route::Geometric => "geometric",
+        Route::Model => "model",
+    })
+}
 
 /// correspondence_transfer(P, S, F, iterations=1, position_weight=1e-5) -> float32[n,3]: the
 /// shape source S in the pose of the pose source P, two meshes of one topology (faces F):

@@ -67,6 +67,12 @@ pub enum GeomError {
     /// Two meshes that must share one topology do not.
     #[error("the meshes do not share one topology: {0}")]
     TopologyMismatch(String),
+    /// The geometric method was asked for a pose source without the shape source's faces.
+    #[error(
+        "the geometric method needs a pose source with the shape source's faces ({0}); use \
+         the model or auto method"
+    )]
+    NeedsSharedFaces(String),
     /// A vertex index passed to a query is not a vertex of the mesh.
     #[error("vertex {vertex} is out of range: the mesh has {vertex_count} vertices")]
     VertexOutOfRange {

@@ -27,6 +27,7 @@ pub mod geodesic;
 pub mod io;
 pub mod laplacian;
 pub mod mesh;
+pub mod method;
 pub mod metrics;
 pub mod primitives;
 pub mod ranking;
@@ -43,6 +44,7 @@ pub use geodesic::{
 pub use io::{load_mesh, load_points, save_mesh};
 pub use laplacian::{cotan_laplacian, cotan_weights, mass_matrix, uniform_laplacian};
 pub use mesh::{Mesh, Validation, bounding_box, bounding_box_center};
+pub use method::{Method, Route};
 pub use metrics::{
     DEFAULT_DISTORTION_SAMPLES, disentanglement_error, edge_length_error, geodesic_distortion,
     geodesic_distortion_per_vertex, pmd,

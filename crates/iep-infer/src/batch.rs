@@ -83,13 +83,13 @@ impl Batch<'_> {
             path: self.out.to_path_buf(),
             error,
         })?;
-        let removed = iep_geom::fs::remove_partial_files(self.out).map_err(InferError::File)?;
+        let removed = iep_geom::fs::remove_partial_files(self.out).map_err(InferError::Geom)?;
         let todo: Vec<usize> = (0..jobs.len())
             .filter(|&k| !(self.skip_existing && paths[k].exists()))
             .collect();
         for (done, &k) in todo.iter().enumerate() {
             let result = make(k)?;
-            iep_geom::save_mesh(&paths[k], &result).map_err(InferError::File)?;
+            iep_geom::save_mesh(&paths[k], &result).map_err(InferError::Geom)?;
             progress(done + 1, todo.len());
         }
         if let Some((glb, fps)) = self.glb {
@@ -108,8 +108,8 @@ impl Batch<'_> {
 fn write_glb(glb: &Path, fps: f32, jobs: &[Job], paths: &[PathBuf]) -> Result<()> {
     let frames = paths
         .iter()
-        .map(|p| iep_geom::load_mesh(p).map_err(InferError::File))
+        .map(|p| iep_geom::load_mesh(p).map_err(InferError::Geom))
         .collect::<Result<Vec<_>>>()?;
     let names: Vec<String> = jobs.iter().map(|j| j.name.clone()).collect();
-    iep_geom::io::write_motion_glb(glb, &frames, &names, fps).map_err(InferError::File)
+    iep_geom::io::write_motion_glb(glb, &frames, &names, fps).map_err(InferError::Geom)
 }

@@ -76,9 +76,10 @@ pub enum InferError {
     /// The model's result is not a valid mesh (NaN, say).
     #[error("the model's result: {0}")]
     Mesh(#[from] iep_geom::GeomError),
-    /// A mesh or point set that cannot be read or written (the error names the file).
+    /// A mesh or point set that cannot be read or written (the error names the file), or a
+    /// pair the geometric method cannot take.
     #[error(transparent)]
-    File(iep_geom::GeomError),
+    Geom(iep_geom::GeomError),
     /// A folder for results that cannot be made.
     #[error("{}: cannot create the folder: {error}", path.display())]
     Folder {
@@ -100,16 +101,6 @@ pub enum InferError {
     /// The geometric transfer (or the refinement of a model's result) failed.
     #[error("the geometric transfer: {0}")]
     Transfer(iep_geom::GeomError),
-    /// The geometric method was asked for, but the pose source does not share the shape
-    /// source's faces.
-    #[error(
-        "the geometric method needs a pose source with the shape source's faces ({why}); \
-         use the model or auto method"
-    )]
-    NeedsSharedFaces {
-        /// How the two differ.
-        why: String,
-    },
     /// A bundled file (the model, a sample mesh) is in none of the places it is looked for.
     #[error(
         "there is no bundled {name}: looked in {}",

@@ -2,117 +2,15 @@
 //! method puts a pose on a body, the refinement of the model's results, and the shape source's
 //! factorisations, computed the first time they are needed and kept for every pose put on it.
 
-use std::fmt;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 use std::sync::Arc;
 
 use iep_geom::glam::{DMat3, Vec3};
-use iep_geom::{Mesh, ShapeTransfer, TransferOptions};
+use iep_geom::{Mesh, Method, Route, ShapeTransfer, TransferOptions};
 
 use crate::assets::bundled;
 use crate::error::{InferError, Result};
 use crate::{Device, Model, PoseCode};
-
-/// How a pose is put on a body.
-///
-/// ```
-/// use iep_infer::Method;
-/// assert_eq!("auto".parse::<Method>().unwrap(), Method::Auto);
-/// assert_eq!(Method::Geometric.to_string(), "geometric");
-/// assert!("fast".parse::<Method>().is_err());
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Method {
-    /// Through vertex correspondence (iep-geom's ARAP): the meshes must share faces; no model.
-    Geometric,
-    /// The learned model: any two meshes, or a point set as the pose source.
-    Model,
-    /// Geometric where the meshes share faces, the model otherwise.
-    #[default]
-    Auto,
-}
-
-impl Method {
-    /// Every method, in the order the help lists them.
-    pub const ALL: [Method; 3] = [Method::Geometric, Method::Model, Method::Auto];
-
-    /// The name on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Geometric => "geometric",
-            Method::Model => "model",
-            Method::Auto => "auto",
-        }
-    }
-
-    /// The route this method takes for `pose` on `shape`: the one policy every front end
-    /// follows. The geometric method on meshes that do not share faces is an error.
-    ///
-    /// ```
-    /// use iep_infer::{Method, PoseSource, Route};
-    /// let sphere = iep_geom::primitives::icosphere(1);
-    /// let same = PoseSource::from(sphere.clone());
-    /// let other = PoseSource::from(iep_geom::primitives::icosphere(2));
-    /// assert_eq!(Method::Auto.route(&same, &sphere).unwrap(), Route::Geometric);
-    /// assert_eq!(Method::Auto.route(&other, &sphere).unwrap(), Route::Model);
-    /// assert_eq!(Method::Model.route(&same, &sphere).unwrap(), Route::Model);
-    /// assert!(Method::Geometric.route(&other, &sphere).is_err());
-    /// ```
-    pub fn route(self, pose: &PoseSource, shape: &Mesh) -> Result<Route> {
-        match (self, pose.shares_faces(shape)) {
-            (Method::Model, _) | (Method::Auto, Err(_)) => Ok(Route::Model),
-            (Method::Geometric | Method::Auto, Ok(())) => Ok(Route::Geometric),
-            (Method::Geometric, Err(why)) => Err(InferError::NeedsSharedFaces { why }),
-        }
-    }
-}
-
-impl fmt::Display for Method {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Method {
-    type Err = String;
-
-    fn from_str(name: &str) -> std::result::Result<Method, String> {
-        Method::ALL
-            .into_iter()
-            .find(|m| m.name() == name)
-            .ok_or_else(|| format!("{name:?}: methods are geometric, model, auto"))
-    }
-}
-
-/// The path one transfer takes, as [`Method::route`] chooses it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Route {
-    /// The geometric transfer through vertex correspondence.
-    Geometric,
-    /// The learned model (its result refined onto the shape source unless told otherwise).
-    Model,
-}
-
-impl Route {
-    /// A name for selectors and messages.
-    pub fn name(self) -> &'static str {
-        match self {
-            Route::Geometric => "geometric (shared faces)",
-            Route::Model => "model",
-        }
-    }
-}
-
-impl From<Route> for Method {
-    /// The method that always takes this route.
-    fn from(route: Route) -> Method {
-        match route {
-            Route::Geometric => Method::Geometric,
-            Route::Model => Method::Model,
-        }
-    }
-}
 
 /// A pose source: a mesh, or a point set (a file without faces), whose pose only the model
 /// can read (its pose encoder takes points).
@@ -133,19 +31,16 @@ impl PoseSource {
             // Only a file without faces reads as points where it does not read as a mesh.
             Err(not_a_mesh) => match iep_geom::load_points(path) {
                 Ok(points) => Ok(PoseSource::Points(points)),
-                Err(_) => Err(InferError::File(not_a_mesh)),
+                Err(_) => Err(InferError::Geom(not_a_mesh)),
             },
         }
     }
 
-    /// Ok when this is a mesh with `shape`'s faces; otherwise how they differ.
-    pub fn shares_faces(&self, shape: &Mesh) -> std::result::Result<(), String> {
+    /// The mesh, or `None` for a point set.
+    pub fn mesh(&self) -> Option<&Mesh> {
         match self {
-            PoseSource::Mesh(mesh) => shape.same_topology(mesh).map_err(|e| e.to_string()),
-            PoseSource::Points(points) => Err(format!(
-                "it is a point set of {} points, without faces",
-                points.len()
-            )),
+            PoseSource::Mesh(mesh) => Some(mesh),
+            PoseSource::Points(_) => None,
         }
     }
 }
@@ -285,9 +180,12 @@ impl Pipeline {
         self.settings.refine = refine;
     }
 
-    /// The route `pose` takes (see [`Method::route`]).
+    /// The route `pose` takes (see [`Method::route`], the one policy).
     pub fn route(&self, pose: &PoseSource) -> Result<Route> {
-        self.settings.method.route(pose, &self.shape)
+        self.settings
+            .method
+            .route(pose.mesh(), &self.shape)
+            .map_err(InferError::Geom)
     }
 
     /// The model, loaded from the settings' source the first time.
@@ -352,11 +250,9 @@ impl Pipeline {
     /// The geometric transfer's per-vertex rotations of `pose` (which must share the shape
     /// source's faces), for [`Pipeline::blend`].
     pub fn rotations(&mut self, pose: &Mesh) -> Result<Vec<DMat3>> {
-        self.shape
-            .same_topology(pose)
-            .map_err(|why| InferError::NeedsSharedFaces {
-                why: why.to_string(),
-            })?;
+        Method::Geometric
+            .route(Some(pose), &self.shape)
+            .map_err(InferError::Geom)?;
         self.geometric()?
             .rotations(pose)
             .map_err(InferError::Transfer)

@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use iep_geom::{Connectivity, GeodesicGraph, Mesh, Sequence};
-use iep_infer::{InferError, Method, PoseCode, PosePca, PoseSource, Route};
+use iep_geom::{GeomError, Method, Route};
+use iep_infer::{PoseCode, PosePca};
 
 use crate::colormap::{self, Legend};
 use crate::role::Role;
@@ -204,7 +205,7 @@ impl Scene {
             )
     }
 
-    /// The route `method` takes for this pair (iep-infer's one policy, [`Method::route`]):
+    /// The route `method` takes for this pair (the one policy, [`Method::route`]):
     /// geometric where a and b share faces, the model otherwise; the geometric method on a
     /// pair that does not share faces is an error saying how they differ.
     ///
@@ -217,8 +218,8 @@ impl Scene {
     /// assert_eq!(scene.route(Method::Auto).unwrap(), Route::Geometric);
     /// assert_eq!(scene.route(Method::Model).unwrap(), Route::Model);
     /// ```
-    pub fn route(&self, method: Method) -> Result<Route, InferError> {
-        method.route(&PoseSource::Mesh(self.pose.mesh.clone()), &self.shape.mesh)
+    pub fn route(&self, method: Method) -> Result<Route, GeomError> {
+        method.route(Some(&self.pose.mesh), &self.shape.mesh)
     }
 
     /// Exchanges a and b (identity swap); the old result no longer applies.
@@ -338,7 +339,7 @@ fn patch_colours(mesh: &Mesh, seeds: &[u32]) -> (Vec<[f32; 3]>, Legend) {
                 let label = format!("patch {} (seed {s}, {} vertices)", i + 1, patch.len());
                 (patch, label)
             }
-            Err(iep_geom::GeomError::PatchTooLarge { reachable, .. }) => (
+            Err(GeomError::PatchTooLarge { reachable, .. }) => (
                 graph.nearest(s, reachable).unwrap_or_default(),
                 format!(
                     "patch {} (seed {s}): only {reachable} vertices reachable, fewer than k",

@@ -1,0 +1,94 @@
+"""Pose transfer from Python, by the pipeline the ``iep`` command line and the viewer run:
+the method chosen by iep-geom's one policy (``iep_geom.route``: the geometric transfer
+through vertex correspondence where pose and shape source share faces, the model
+otherwise), the model's result refined onto the shape source by default, the bundled model
+when none is named. ``iep_train.transfer`` is :func:`transfer`.
+
+    import iep_train
+    v, f = iep_train.transfer("a.obj", "b.obj")                         # auto
+    v, f = iep_train.transfer(points, (shape_v, shape_f), model="model.pt")
+"""
+
+from __future__ import annotations
+
+from os import PathLike
+from pathlib import Path
+
+import iep_geom
+import numpy as np
+
+from iep_train.evaluate import load_model, refined
+
+#: A mesh: float32 vertices [n, 3] and int64 faces [m, 3].
+Mesh = tuple[np.ndarray, np.ndarray]
+#: A pose source: a mesh or point-set file, a (vertices, faces) pair, or points alone.
+PoseSource = str | PathLike | np.ndarray | tuple[np.ndarray, np.ndarray]
+#: A shape source: a mesh file or a (vertices, faces) pair.
+ShapeSource = str | PathLike | tuple[np.ndarray, np.ndarray]
+
+#: The checkout this package lives in (``python-train/src/iep_train/``).
+CHECKOUT = Path(__file__).resolve().parents[3]
+
+
+def bundled_model() -> Path:
+    """The bundled model: ``assets/model.pt`` of the checkout this package lives in, else of
+    the working folder; the error lists both places."""
+    looked = [CHECKOUT / "assets" / "model.pt", Path("assets") / "model.pt"]
+    for path in looked:
+        if path.is_file():
+            return path
+    raise FileNotFoundError(
+        f"there is no bundled model.pt: looked in {', '.join(map(str, looked))}"
+    )
+
+
+def _mesh(vertices: np.ndarray, faces: np.ndarray) -> Mesh:
+    return (
+        np.ascontiguousarray(vertices, dtype=np.float32),
+        np.ascontiguousarray(faces, dtype=np.int64),
+    )
+
+
+def read_pose(pose: PoseSource) -> Mesh | np.ndarray:
+    """A pose source as a mesh, or as points where it has no faces (a file without faces,
+    or points alone)."""
+    if isinstance(pose, np.ndarray):
+        return np.ascontiguousarray(pose, dtype=np.float32)
+    if isinstance(pose, tuple):
+        return _mesh(*pose)
+    try:
+        return _mesh(*iep_geom.load_mesh(pose))
+    except ValueError as not_a_mesh:
+        try:
+            return np.ascontiguousarray(iep_geom.load_points(pose), dtype=np.float32)
+        except ValueError:
+            raise not_a_mesh from None
+
+
+def read_shape(shape: ShapeSource) -> Mesh:
+    """A shape source's vertices and faces."""
+    return _mesh(*(shape if isinstance(shape, tuple) else iep_geom.load_mesh(shape)))
+
+
+def transfer(
+    pose: PoseSource,
+    shape: ShapeSource,
+    *,
+    method: str = "auto",
+    model: str | PathLike | None = None,
+    refine: bool = True,
+) -> Mesh:
+    """The shape source in the pose of the pose source, with the shape source's faces, as
+    ``iep transfer`` makes it with the same options (``--method``, ``--model``,
+    ``--no-refine``): ``method`` is ``"geometric"``, ``"model"`` or ``"auto"``; ``model``
+    (default: the bundled one) is loaded only where the route needs it. ValueError for the
+    geometric method on meshes that do not share faces."""
+    source = read_pose(pose)
+    p, fp = source if isinstance(source, tuple) else (source, None)
+    s, fs = read_shape(shape)
+    if iep_geom.route(method, p, fp, s, fs) == "geometric":
+        return iep_geom.correspondence_transfer(p, s, fs), fs
+    run, _ = load_model(Path(model) if model is not None else bundled_model())
+    if refine:
+        run = refined(run)
+    return run(p, s, fs), fs
