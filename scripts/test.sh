@@ -19,11 +19,10 @@ step "cargo doc (warnings are errors)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --quiet
 step "cargo test"
 cargo test --workspace
-step "cargo bench (each benchmark once)"
-cargo bench -p iep-geom --bench geodesic_cost -- --test
-cargo bench -p iep-geom --bench transfer -- --test
-cargo bench -p iep-infer --bench transfer -- --test
-cargo bench -p iep-viewer --bench frame -- --test
+# Criterion runs each benchmark once under `cargo test`: a smoke test built with the tests'
+# own dependencies, not a second, optimised build of wgpu and libtorch's bindings.
+step "cargo test --benches (each benchmark once)"
+cargo test --workspace --benches
 step "ruff"
 .venv/bin/ruff check python-train tests crates/iep-infer/tests
 .venv/bin/ruff format --check python-train tests crates/iep-infer/tests
