@@ -5,8 +5,9 @@
 /// operating system and faulting them back in page by page.
 ///
 /// A 6,890-vertex forward of the `cpu` network allocates feature maps of up to tens of MB;
-/// with glibc's defaults a fifth of its time went to page faults. Measured here, in one run,
-/// with `cargo bench -p iep-infer`: 1.6–1.8× faster forwards. The setting is process-wide, so
+/// with glibc's defaults a large part of its time went to page faults. Measured in one run
+/// with `cargo bench -p iep-infer --bench transfer` (docs/BENCHMARKS.md): 1.44× faster
+/// forwards for today's `cpu` network (39.9 → 27.8 ms). The setting is process-wide, so
 /// the library never makes it on its own: binaries (`iep`, the viewer) call this once at
 /// start. It does nothing where the C library is not glibc.
 ///

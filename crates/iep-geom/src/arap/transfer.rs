@@ -37,12 +37,12 @@ impl TransferOptions {
     /// result's rotations are inconsistent where a network distorts the body, and the position
     /// pull holds on to that distortion: more local–global iterations with a weak pull rebuild
     /// the shape source's edges while keeping the result's pose (a weaker pull or many more
-    /// iterations drift back towards the shape source's own pose). On 24 pairs of the
-    /// default synthetic set's unseen_both split, the bundled model's results refined this way
-    /// are 15.4 cm / 4.5 % from the ground truth (vertex / edge-length error), against
-    /// 15.3 cm / 6.3 % with 10 iterations at `1e-3`, 16.6 cm / 9.1 % with
-    /// [`TransferOptions::default`] and 17.7 cm / 39 % raw; smoothing the rotations over
-    /// neighbourhoods before the solve did worse.
+    /// iterations drift back towards the shape source's own pose). Chosen on 24 pairs of the
+    /// default synthetic set's unseen_both split with the bundled model of the time (its
+    /// 22,044-iteration predecessor; the table is in docs/TRAINING.md): 15.4 cm / 4.5 % from
+    /// the ground truth (vertex / edge-length error), against 15.3 cm / 6.3 % with 10
+    /// iterations at `1e-3`; smoothing the rotations over neighbourhoods before the solve did
+    /// worse.
     pub const REFINE: TransferOptions = TransferOptions {
         iterations: 30,
         position_weight: 2e-4,

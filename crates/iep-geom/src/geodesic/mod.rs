@@ -38,7 +38,8 @@ pub const DEFAULT_ALL_PAIRS_BUDGET: u64 = 2 << 30;
 /// Which vertex pairs the graph links.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Connectivity {
-    /// Mesh edges only: reads 4–7 % long against exact geodesics on good meshes.
+    /// Mesh edges only: reads long against exact geodesics (on the bundled body +3.8 % on
+    /// random pairs, +10 % inside the top-ranked patches; docs/BENCHMARKS.md).
     #[default]
     Edges,
     /// Edges plus the two vertices opposite each interior edge (see

@@ -8,8 +8,8 @@
 //!
 //! This has no queue and no data-dependent branch in the inner loop, which runs over the
 //! [`LANES`] sources at once and vectorises. On the bundled body it computes a 300-vertex
-//! patch several times faster than one Dijkstra per source, and global all-pairs about 2.5×
-//! faster (README). Shortest paths on a mesh are nearly straight, so a batch converges in
+//! patch about 7× faster than one Dijkstra per source, and global all-pairs about 5× faster
+//! (docs/BENCHMARKS.md). Shortest paths on a mesh are nearly straight, so a batch converges in
 //! 5–8 double passes. 32 lanes measured faster than 16 (regional 14 %, all pairs 7 %) and
 //! than 64; a pass over the converged labels finds each vertex's parent for the path trees.
 
