@@ -150,10 +150,11 @@ def test_a_file_that_is_no_model_is_named(test_set: Path, tmp_path: Path) -> Non
 
 
 #: The figures measured independently of this project, in numpy, on the adults set's (the
-#: first default set's) 2,500-vertex test splits with 48 pairs per split (drawn otherwise than `pairs` draws them):
-#: mean vertex error in metres after bounding-box centring. The geometric transfer must
-#: reproduce its own within 2 mm; the trivial answers depend more on which pairs are drawn
-#: (over all pairs of the splits they are 0.333 / 0.317 / 0.317 and 0.0216 / 0.0525 / 0.0218).
+#: first default set's) 2,500-vertex test splits with 48 pairs per split (drawn otherwise
+#: than `pairs` draws them): mean vertex error in metres after bounding-box centring. The
+#: geometric transfer must reproduce its own within 2 mm; the trivial answers depend more on
+#: which pairs are drawn (over all pairs of the splits they are 0.333 / 0.317 / 0.317 and
+#: 0.0216 / 0.0525 / 0.0218).
 MEASURED = {
     UNCHANGED: (0.314, 0.311, 0.330),
     COPIED: (0.0224, 0.0591, 0.0218),

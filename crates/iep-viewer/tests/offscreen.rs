@@ -183,7 +183,10 @@ fn a_mesh_of_the_same_vertex_count_and_other_faces_is_drawn_with_its_own_faces()
     fresh.set_scene(&scene(&half), PerRole::default());
     let [a, b] = [&reused, &fresh].map(|o| o.render(&camera, false).unwrap());
     let differ = changed_fraction(&view(&a, 0), &view(&b, 0));
-    assert!(differ < 0.001, "{differ:.3} of the pixels differ from a fresh upload");
+    assert!(
+        differ < 0.001,
+        "{differ:.3} of the pixels differ from a fresh upload"
+    );
     fresh.set_scene(&scene(&sphere), PerRole::default());
     let sphere_image = fresh.render(&camera, false).unwrap();
     assert!(
