@@ -14,6 +14,7 @@ mod arap;
 mod convert;
 mod functions;
 mod geodesic;
+mod trees;
 
 use iep_geom::TransferOptions;
 use pyo3::prelude::*;
@@ -40,7 +41,7 @@ fn iep_geom_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
         TransferOptions::REFINE.position_weight,
     )?;
     m.add_class::<geodesic::PyGeodesicGraph>()?;
-    m.add_class::<geodesic::PyPathTrees>()?;
+    m.add_class::<trees::PyPathTrees>()?;
     m.add_class::<arap::PyArap>()?;
     m.add_function(wrap_pyfunction!(arap::correspondence_transfer, m)?)?;
     m.add_function(wrap_pyfunction!(arap::route, m)?)?;

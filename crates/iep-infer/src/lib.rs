@@ -28,6 +28,7 @@ mod metadata;
 mod model;
 mod pipeline;
 mod pose;
+mod source;
 
 pub use allocator::keep_freed_memory;
 pub use assets::bundled;
@@ -37,5 +38,6 @@ pub use error::{InferError, Result};
 pub use iep_geom::{Method, Route};
 pub use metadata::{Metadata, Normalisation, PosePca};
 pub use model::{FORMAT, MIN_VERTICES, Model};
-pub use pipeline::{Codes, ModelSource, Pipeline, PoseSource, Settings};
+pub use pipeline::{Codes, Pipeline, Settings};
 pub use pose::PoseCode;
+pub use source::{ModelSource, PoseSource};

@@ -2,73 +2,15 @@
 //! method puts a pose on a body, the refinement of the model's results, and the shape source's
 //! factorisations, computed the first time they are needed and kept for every pose put on it.
 
-use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use iep_geom::glam::{DMat3, Vec3};
+use iep_geom::glam::DMat3;
 use iep_geom::{Mesh, Method, Route, ShapeTransfer, TransferOptions};
 
 use crate::assets::bundled;
 use crate::error::{InferError, Result};
+use crate::source::{ModelSource, PoseSource};
 use crate::{Device, Model, PoseCode};
-
-/// A pose source: a mesh, or a point set (a file without faces), whose pose only the model
-/// can read (its pose encoder takes points).
-#[derive(Debug, Clone)]
-pub enum PoseSource {
-    /// A mesh.
-    Mesh(Arc<Mesh>),
-    /// Points without faces.
-    Points(Vec<Vec3>),
-}
-
-impl PoseSource {
-    /// Reads a mesh, or a point set where the file has no faces (OBJ or PLY by extension).
-    pub fn read(path: impl AsRef<Path>) -> Result<PoseSource> {
-        let path = path.as_ref();
-        match iep_geom::load_mesh(path) {
-            Ok(mesh) => Ok(PoseSource::from(mesh)),
-            // Only a file without faces reads as points where it does not read as a mesh.
-            Err(not_a_mesh) => match iep_geom::load_points(path) {
-                Ok(points) => Ok(PoseSource::Points(points)),
-                Err(_) => Err(InferError::Geom(not_a_mesh)),
-            },
-        }
-    }
-
-    /// The mesh, or `None` for a point set.
-    pub fn mesh(&self) -> Option<&Mesh> {
-        match self {
-            PoseSource::Mesh(mesh) => Some(mesh),
-            PoseSource::Points(_) => None,
-        }
-    }
-}
-
-impl From<Mesh> for PoseSource {
-    fn from(mesh: Mesh) -> PoseSource {
-        PoseSource::Mesh(Arc::new(mesh))
-    }
-}
-
-impl From<Arc<Mesh>> for PoseSource {
-    fn from(mesh: Arc<Mesh>) -> PoseSource {
-        PoseSource::Mesh(mesh)
-    }
-}
-
-/// Where a pipeline's model comes from.
-#[derive(Debug, Clone)]
-pub enum ModelSource {
-    /// The bundled `model.pt` (found by [`bundled`]), loaded the first time a pose needs it.
-    Bundled,
-    /// This file, loaded the first time a pose needs it.
-    File(PathBuf),
-    /// This model, loaded already.
-    Loaded(Arc<Model>),
-    /// None: only the geometric method works.
-    None,
-}
 
 /// How a pipeline puts poses on its shape source.
 #[derive(Debug, Clone)]

@@ -30,7 +30,6 @@ gradients are averaged with ``all_reduce`` (gloo on CPU, NCCL on CUDA): see
 
 from __future__ import annotations
 
-import signal
 import sys
 import tempfile
 import time
@@ -53,6 +52,7 @@ from iep_train.distributed import Distributed
 from iep_train.model import CONFIGS, Networks
 from iep_train.profile import Profile
 from iep_train.self_supervision import find_extremities, swing
+from iep_train.signals import stop_requests
 
 #: Bumped when a checkpoint's contents change.
 CHECKPOINT_FORMAT = 1
@@ -314,54 +314,43 @@ class Trainer:
             disable=not self.group.main,
             dynamic_ncols=True,
         )
-        # Both installed here, not inherited: a process started with `&` or under nohup has
-        # SIGINT ignored and would never see Ctrl-C otherwise. The handler only asks: the loop
-        # stops between iterations, so that a checkpoint never holds half an iteration's
-        # updates, and every process stops at the same one.
-        stop = _StopRequest()
-        previous = {s: signal.signal(s, stop.ask) for s in (signal.SIGINT, signal.SIGTERM)}
+        # Ctrl-C and SIGTERM only ask: the loop stops between iterations, so that a checkpoint
+        # never holds half an iteration's updates, and every process stops at the same one.
         start = time.monotonic()
         try:
-            while self.iteration < end:
-                if any(self.group.gather(stop.asked)):
-                    self.save()
-                    bar.close()
-                    where = f"{self.run / 'checkpoint.pt'} at iteration {self.iteration}"
-                    print(f"\ninterrupted: {where}", file=sys.stderr)
-                    raise KeyboardInterrupt
-                if budget_s is not None and self.iteration % 10 == 0:
-                    over = any(self.group.gather(time.monotonic() - start > budget_s))
-                    if over:
-                        break
-                logs = self.step()
-                self.iteration += 1
-                bar.update()
-                if self.iteration % self.config.log_every == 0 or self.iteration == end:
-                    stage = 0 if self.config.supervised else self.config.stage(self.iteration - 1)
-                    bar.set_postfix({"stage": stage, **{k: f"{v:.4g}" for k, v in logs.items()}})
-                    if writer is not None:
-                        for key, value in logs.items():
-                            writer.add_scalar(f"loss/{key}", value, self.iteration)
-                if self.iteration % self.config.checkpoint_every == 0:
-                    self.save()
+            with stop_requests() as stop:
+                while self.iteration < end:
+                    if any(self.group.gather(stop.asked)):
+                        self.save()
+                        bar.close()
+                        where = f"{self.run / 'checkpoint.pt'} at iteration {self.iteration}"
+                        print(f"\ninterrupted: {where}", file=sys.stderr)
+                        raise KeyboardInterrupt
+                    if budget_s is not None and self.iteration % 10 == 0:
+                        over = any(self.group.gather(time.monotonic() - start > budget_s))
+                        if over:
+                            break
+                    logs = self.step()
+                    self.iteration += 1
+                    bar.update()
+                    if self.iteration % self.config.log_every == 0 or self.iteration == end:
+                        stage = (
+                            0 if self.config.supervised else self.config.stage(self.iteration - 1)
+                        )
+                        bar.set_postfix(
+                            {"stage": stage, **{k: f"{v:.4g}" for k, v in logs.items()}}
+                        )
+                        if writer is not None:
+                            for key, value in logs.items():
+                                writer.add_scalar(f"loss/{key}", value, self.iteration)
+                    if self.iteration % self.config.checkpoint_every == 0:
+                        self.save()
         finally:
-            for number, handler in previous.items():
-                signal.signal(number, handler)
             if writer is not None:
                 writer.close()
         bar.close()
         self.group.check_in_sync(self.nets.generator, "G")
         self.save()
-
-
-class _StopRequest:
-    """Set by SIGINT or SIGTERM; the training loop reads it between iterations."""
-
-    def __init__(self) -> None:
-        self.asked = False
-
-    def ask(self, signum: int, frame: object) -> None:
-        self.asked = True
 
 
 def profile(config: TrainConfig, data: DataSpec, run: Path, iterations: int) -> str:
