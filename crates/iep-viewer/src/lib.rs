@@ -24,6 +24,7 @@
 pub mod app;
 pub mod camera;
 pub mod colormap;
+pub mod error;
 pub mod headless;
 pub mod inference;
 pub mod offscreen;

@@ -190,7 +190,7 @@ fn main() -> Result<()> {
         Box::new(|cc| match ViewerApp::new(cc, options) {
             Ok(app) => Ok(Box::new(app)),
             Err(e) => {
-                failure = Some(e.clone());
+                failure = Some(e.to_string());
                 Err(e.into())
             }
         }),
@@ -221,9 +221,9 @@ fn screenshot(
                 .map(|k| Loaded::frame(&sequence, k))
                 .collect()
         }
-        None => vec![Loaded::read(pose).map_err(anyhow::Error::msg)?],
+        None => vec![Loaded::read(pose)?],
     };
-    let shape = Loaded::read(shape).map_err(anyhow::Error::msg)?;
+    let shape = Loaded::read(shape)?;
     let scene = |pose: &Loaded| Scene {
         pose: pose.clone(),
         shape: shape.clone(),

@@ -138,9 +138,9 @@ pub struct Loaded {
 
 impl Loaded {
     /// Reads a mesh (OBJ or PLY); the error names the file and what is wrong.
-    pub fn read(path: &Path) -> Result<Loaded, String> {
+    pub fn read(path: &Path) -> Result<Loaded, GeomError> {
         // `Mesh` guarantees faces and finite positions, so whatever loads can be shown.
-        let mesh = iep_geom::load_mesh(path).map_err(|e| e.to_string())?;
+        let mesh = iep_geom::load_mesh(path)?;
         Ok(Loaded {
             mesh: Arc::new(mesh),
             path: path.to_path_buf(),

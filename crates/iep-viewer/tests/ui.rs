@@ -421,6 +421,11 @@ fn clicking_a_view_picks_a_vertex_and_shows_its_index_and_value() {
     h.run();
     h.get_by_label(ColourMap::Displacement.name()).click();
     h.run();
+    // The map's colours are computed off the UI thread, and come a few frames later.
+    wait_for(&mut h, "displacement colours", |app| {
+        app.picked(Role::Result)
+            .is_some_and(|t| t.contains("displacement"))
+    });
     let text = h.state().picked(Role::Result).unwrap();
     assert!(
         text.starts_with(&format!("vertex {index} · displacement")),

@@ -18,36 +18,36 @@ impl ViewerApp {
     /// [`MEASURED_FRAMES`] frames and one more (warm) slider-to-result round trip with the same
     /// controls, print them, and capture the window.
     pub(super) fn automatic_screenshot(&mut self, ctx: &egui::Context) {
-        let Some(path) = self.window_screenshot.clone() else {
+        let Some(path) = self.capture.window_screenshot.clone() else {
             return;
         };
         ctx.request_repaint();
-        let settled = match (self.method, &self.model) {
+        let settled = match (self.transfer.route, &self.transfer.model) {
             (Route::Geometric, _) | (Route::Model, ModelState::Ready { .. }) => {
                 self.scene.result.is_some()
             }
             (Route::Model, ModelState::Missing(_)) => true,
             (Route::Model, ModelState::Loading(_)) => false,
         };
-        if !settled || self.screenshot_requested || self.colourings.iter().any(|(_, c)| c.is_none())
-        {
+        let colouring = self.colourer.busy() || self.view.outdated.iter().any(|(_, &o)| o);
+        if !settled || self.capture.screenshot_requested || colouring {
             return;
         }
-        if self.measure.frames == 0 {
+        if self.capture.measure.frames == 0 {
             self.request_result(); // a warm round trip, timed like a slider change
         } else {
-            self.measure.seconds += ctx.input(|i| i.unstable_dt);
+            self.capture.measure.seconds += ctx.input(|i| i.unstable_dt);
         }
-        self.measure.frames += 1;
-        let answered = self.requests.shown_id == self.requests.next_id;
-        if self.measure.frames <= MEASURED_FRAMES || !answered {
+        self.capture.measure.frames += 1;
+        let answered = self.transfer.requests.shown_id == self.transfer.requests.next_id;
+        if self.capture.measure.frames <= MEASURED_FRAMES || !answered {
             return;
         }
-        self.screenshot_requested = true;
-        let frames = self.measure.frames - 1;
+        self.capture.screenshot_requested = true;
+        let frames = self.capture.measure.frames - 1;
         eprintln!(
             "window: mean frame {:.1} ms over {frames} frames; {}",
-            self.measure.seconds / frames as f32 * 1e3,
+            self.capture.measure.seconds / frames as f32 * 1e3,
             self.timings(ctx)
         );
         let ctx2 = ctx.clone();

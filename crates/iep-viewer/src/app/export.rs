@@ -34,7 +34,7 @@ pub(super) struct Export {
 struct Work {
     sequence: Arc<Sequence>,
     shape: Arc<Mesh>,
-    method: Route,
+    route: Route,
     controls: Controls,
     refine: bool,
     model: Option<(PathBuf, Device)>,
@@ -46,7 +46,7 @@ struct Work {
 impl Work {
     /// Retargets and writes every frame, reporting each; then the glTF file.
     fn run(self, report: &dyn Fn(Progress)) -> Result<PathBuf, InferError> {
-        let model = match (&self.model, self.method) {
+        let model = match (&self.model, self.route) {
             (Some((path, device)), Route::Model) => Some(Arc::new(Model::load(path, *device)?)),
             // Without a model, the model's route says there is none.
             _ => None,
@@ -72,7 +72,7 @@ impl Work {
             &jobs,
             |k| match self.cached.get(&k) {
                 Some(mesh) => Ok(mesh.as_ref().clone()),
-                None => result_for(&mut pipeline, &frames[k], self.method, &self.controls),
+                None => result_for(&mut pipeline, &frames[k], self.route, &self.controls),
             },
             |done, _| report(Progress::Frames(done)),
         )?;
@@ -84,26 +84,25 @@ impl ViewerApp {
     /// Starts exporting the motion onto b into the motion export folder.
     pub(super) fn export_motion(&mut self, ctx: &egui::Context) {
         let Some(motion) = &self.motion else {
-            self.status.error =
-                Some("no motion to export: open one (--motion or drop a folder)".into());
+            self.status.error = Some(ViewerError::NoMotion);
             return;
         };
         if self.export.is_some() {
             return; // one at a time
         }
-        let model = match &self.model {
+        let model = match &self.transfer.model {
             ModelState::Ready { path, .. } => Some((path.clone(), self.device)),
             _ => None,
         };
         let work = Work {
             sequence: motion.sequence.clone(),
             shape: self.scene.shape.mesh.clone(),
-            method: self.method,
-            controls: self.controls.clone(),
-            refine: self.refine,
+            route: self.transfer.route,
+            controls: self.transfer.controls.clone(),
+            refine: self.transfer.refine,
             model,
             cached: motion.cache.clone(),
-            out: PathBuf::from(self.motion_export_path.trim()),
+            out: PathBuf::from(self.files.motion_export_path.trim()),
             fps: motion.fps,
         };
         let (tx, rx) = channel();
@@ -123,8 +122,8 @@ impl ViewerApp {
         });
     }
 
-    /// Takes the export thread's reports; the progress bar while it runs.
-    pub(super) fn export_ui(&mut self, ui: &mut egui::Ui) {
+    /// Takes the export thread's reports.
+    pub(super) fn poll_export(&mut self) {
         let Some(export) = &mut self.export else {
             return;
         };
@@ -140,24 +139,30 @@ impl ViewerApp {
                                 dir.display()
                             ));
                         }
-                        Err(e) => self.status.error = Some(format!("exporting the motion: {e}")),
+                        Err(e) => self.status.error = Some(ViewerError::Export(e)),
                     }
                     self.export = None;
                     return;
                 }
-                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Empty) => return,
                 Err(TryRecvError::Disconnected) => {
-                    self.status.error = Some("the motion export stopped".into());
+                    self.status.error = Some(ViewerError::ExportStopped);
                     self.export = None;
                     return;
                 }
             }
         }
-        ui.add(
-            egui::ProgressBar::new(export.written as f32 / export.total.max(1) as f32).text(
-                format!("exporting {} of {} frames", export.written, export.total),
-            ),
-        );
+    }
+
+    /// The progress bar while an export runs.
+    pub(super) fn export_ui(&self, ui: &mut egui::Ui) {
+        if let Some(export) = &self.export {
+            ui.add(
+                egui::ProgressBar::new(export.written as f32 / export.total.max(1) as f32).text(
+                    format!("exporting {} of {} frames", export.written, export.total),
+                ),
+            );
+        }
     }
 
     /// Whether an export is under way.

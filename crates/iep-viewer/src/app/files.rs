@@ -31,24 +31,24 @@ impl ViewerApp {
                 self.new_pair();
                 self.status.message = Some(format!("opened {}", path.display()));
             }
-            Err(e) => self.status.error = Some(e),
+            Err(e) => self.status.error = Some(e.into()),
         }
     }
 
     pub(super) fn open_model(&mut self, path: &Path) {
         self.worker.send(Job::Model(path.to_path_buf()));
-        if !matches!(self.model, ModelState::Ready { .. }) {
-            self.model = ModelState::Loading(path.to_path_buf());
+        if !matches!(self.transfer.model, ModelState::Ready { .. }) {
+            self.transfer.model = ModelState::Loading(path.to_path_buf());
         }
         self.status.message = Some(format!("loading {}", path.display()));
     }
 
     pub(super) fn handle_dialog(&mut self) {
-        let Some(rx) = &self.dialog else { return };
+        let Some(rx) = &self.files.dialog else { return };
         let Ok((purpose, path)) = rx.try_recv() else {
             return;
         };
-        self.dialog = None;
+        self.files.dialog = None;
         let Some(path) = path else {
             self.status.message = Some(
                 "no file chosen (the file dialog needs an XDG desktop portal; you can also drop \
@@ -60,14 +60,14 @@ impl ViewerApp {
         match purpose {
             Purpose::Open(role) => self.open_mesh(role, &path),
             Purpose::OpenMotion => self.open_motion(&path.to_string_lossy()),
-            Purpose::MotionExport => self.motion_export_path = path.display().to_string(),
+            Purpose::MotionExport => self.files.motion_export_path = path.display().to_string(),
             Purpose::Model => self.open_model(&path),
             Purpose::ExportResult => {
-                self.export_path = path.display().to_string();
+                self.files.export_path = path.display().to_string();
                 self.export_result();
             }
             Purpose::Screenshot => {
-                self.screenshot_path = path.display().to_string();
+                self.files.screenshot_path = path.display().to_string();
                 self.save_screenshot();
             }
         }
@@ -75,7 +75,7 @@ impl ViewerApp {
 
     pub(super) fn pick(&mut self, purpose: Purpose) {
         let (tx, rx) = channel();
-        self.dialog = Some(rx);
+        self.files.dialog = Some(rx);
         std::thread::spawn(move || {
             let dialog = rfd::FileDialog::new();
             let path = match purpose {
@@ -134,25 +134,25 @@ impl ViewerApp {
 
     pub(super) fn export_result(&mut self) {
         let Some(result) = &self.scene.result else {
-            self.status.error = Some("no result to export yet".into());
+            self.status.error = Some(ViewerError::NoResult);
             return;
         };
-        let path = PathBuf::from(self.export_path.trim());
+        let path = PathBuf::from(self.files.export_path.trim());
         match iep_geom::save_mesh(&path, result) {
             Ok(()) => self.status.message = Some(format!("wrote {}", path.display())),
-            Err(e) => self.status.error = Some(e.to_string()),
+            Err(e) => self.status.error = Some(e.into()),
         }
     }
 
     pub(super) fn save_screenshot(&mut self) {
-        let path = PathBuf::from(self.screenshot_path.trim());
+        let path = PathBuf::from(self.files.screenshot_path.trim());
         let state = &self.gpu.state;
         let outcome = self
             .gpu
             .views
             .read(&state.device, &state.queue)
-            .map_err(|e| e.to_string())
-            .and_then(|image| crate::save_png(&path, &image).map_err(|e| e.to_string()));
+            .map_err(ViewerError::from)
+            .and_then(|image| Ok(crate::save_png(&path, &image)?));
         match outcome {
             Ok(()) => self.status.message = Some(format!("wrote {}", path.display())),
             Err(e) => self.status.error = Some(e),

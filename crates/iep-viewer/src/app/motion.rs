@@ -76,7 +76,7 @@ impl ViewerApp {
                 self.new_pair();
                 self.status.message = Some(format!("opened the motion {spec} ({frames} frames)"));
             }
-            Err(e) => self.status.error = Some(e.to_string()),
+            Err(e) => self.status.error = Some(e.into()),
         }
     }
 
@@ -92,18 +92,18 @@ impl ViewerApp {
         };
         motion.frame = frame;
         self.scene.pose = Loaded::frame(&motion.sequence, frame);
-        self.colourings[Role::Pose] = None;
+        self.view.outdate(Role::Pose);
         let cached = motion.cache.get(&frame).cloned();
         self.worker.send(Job::Frame {
-            generation: self.requests.generation,
+            generation: self.transfer.requests.generation,
             frame,
             pose: self.scene.pose.mesh.clone(),
         });
         // With the model the result waits for the frame's codes (handle_replies asks then).
-        self.codes = None;
+        self.transfer.codes = None;
         match cached {
             Some(mesh) => self.set_result(mesh),
-            None if self.method == Route::Geometric => self.request_result(),
+            None if self.transfer.route == Route::Geometric => self.request_result(),
             None => {}
         }
     }
@@ -111,7 +111,7 @@ impl ViewerApp {
     /// Results computed so far no longer hold (the controls, the method or b changed): the
     /// cache is emptied, and results asked for before now are not cached when they come.
     pub(super) fn forget_frames(&mut self) {
-        self.requests.epoch += 1;
+        self.transfer.requests.epoch += 1;
         if let Some(motion) = &mut self.motion {
             motion.cache.clear();
         }
@@ -132,29 +132,52 @@ impl ViewerApp {
         }
     }
 
-    /// The timeline in the side panel; returns the frame asked for, if another.
-    pub(super) fn timeline_ui(&mut self, ui: &mut egui::Ui) -> Option<usize> {
-        let motion = self.motion.as_mut()?;
+    /// Plays the motion or pauses it; playing a motion that stopped at its end starts it
+    /// again.
+    pub(super) fn set_playing(&mut self, on: bool) {
+        let Some(motion) = &mut self.motion else {
+            return;
+        };
+        let restart = on && !motion.looping && motion.frame + 1 == motion.sequence.len();
+        motion.playing = on;
+        if restart {
+            self.show_frame(0);
+        }
+    }
+
+    /// The timeline in the side panel.
+    pub(super) fn timeline_ui(&self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+        let Some(motion) = &self.motion else {
+            return;
+        };
         let last = motion.sequence.len() - 1;
         ui.heading("Motion");
         ui.small(motion.sequence.source());
-        let mut frame = motion.frame;
         ui.horizontal(|ui| {
             let label = if motion.playing { "pause" } else { "play" };
             if ui.button(label).clicked() {
-                motion.playing = !motion.playing;
-                if motion.playing && !motion.looping && motion.frame == last {
-                    frame = 0; // play again from the start
-                }
+                actions.push(Action::SetPlaying(!motion.playing));
             }
-            ui.checkbox(&mut motion.looping, "loop");
+            let mut looping = motion.looping;
+            if ui.checkbox(&mut looping, "loop").changed() {
+                actions.push(Action::SetLooping(looping));
+            }
         });
-        ui.add(egui::Slider::new(&mut frame, 0..=last).text("frame"));
-        ui.add(
-            egui::Slider::new(&mut motion.fps, 1.0..=60.0)
-                .text("frames a second")
-                .logarithmic(true),
-        );
+        let mut frame = motion.frame;
+        if ui
+            .add(egui::Slider::new(&mut frame, 0..=last).text("frame"))
+            .changed()
+            && frame != motion.frame
+        {
+            actions.push(Action::ShowFrame(frame));
+        }
+        let mut fps = motion.fps;
+        let rate = egui::Slider::new(&mut fps, 1.0..=60.0)
+            .text("frames a second")
+            .logarithmic(true);
+        if ui.add(rate).changed() {
+            actions.push(Action::SetFps(fps));
+        }
         ui.small(format!(
             "frame {} of {} ({}); {} computed",
             motion.frame + 1,
@@ -163,7 +186,6 @@ impl ViewerApp {
             motion.cache.len()
         ));
         ui.separator();
-        (frame != motion.frame).then_some(frame)
     }
 }
 

@@ -1,117 +1,110 @@
 //! The side panel: the meshes, the method and model, the pose controls, the colour maps with
 //! their legends, export, and the timings.
 
+use super::widgets::{legend_ui, path_row};
 use super::*;
+use crate::camera::Preset;
 
-/// A labelled path field with its action button and a "…" button for the file dialog; returns
-/// whether each button was clicked.
-fn path_row(ui: &mut egui::Ui, label: &str, path: &mut String, action: &str) -> (bool, bool) {
-    let label = ui.small(label);
-    ui.horizontal(|ui| {
-        ui.text_edit_singleline(path).labelled_by(label.id);
-        (ui.button(action).clicked(), ui.button("…").clicked())
-    })
-    .inner
-}
-
-/// A legend: a viridis bar with its ends, or named swatches.
-fn legend_ui(ui: &mut egui::Ui, legend: &Legend) {
-    let swatch = |c: [f32; 3]| {
-        egui::Color32::from_rgb(
-            (c[0] * 255.0) as u8,
-            (c[1] * 255.0) as u8,
-            (c[2] * 255.0) as u8,
-        )
-    };
-    match legend {
-        Legend::Scale { title, min, max } => {
-            ui.small(title.as_str());
-            let (rect, _) = ui.allocate_exact_size(egui::vec2(200.0, 10.0), egui::Sense::hover());
-            let steps = 32;
-            for s in 0..steps {
-                let t0 = s as f32 / steps as f32;
-                let x0 = rect.left() + rect.width() * t0;
-                let x1 = rect.left() + rect.width() * (s + 1) as f32 / steps as f32;
-                let r = egui::Rect::from_x_y_ranges(x0..=x1, rect.y_range());
-                ui.painter()
-                    .rect_filled(r, 0.0, swatch(crate::colormap::viridis(t0)));
-            }
-            ui.small(format!("{min:.4} … {max:.4}"));
-        }
-        Legend::Categories { title, entries } => {
-            ui.small(title.as_str());
-            for (name, colour) in entries {
-                ui.horizontal(|ui| {
-                    let (rect, _) =
-                        ui.allocate_exact_size(egui::vec2(10.0, 10.0), egui::Sense::hover());
-                    ui.painter().rect_filled(rect, 2.0, swatch(*colour));
-                    ui.small(name.as_str());
-                });
-            }
-        }
-    }
-}
-
-/// What a click in the side panel asks for. The panel only draws and edits plain state; the
-/// frame carries these out afterwards with [`ViewerApp::apply`], so drawing never does I/O.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// What an edit or a click in the side panel asks for. The panel only reads the state and
+/// draws; the frame carries these out afterwards with [`ViewerApp::apply`], so that every
+/// change of state happens in one place and drawing never does I/O.
+#[derive(Debug, Clone, PartialEq)]
 pub(super) enum Action {
-    /// The controls changed: ask for a new result.
-    Transfer,
+    /// Hide the error.
+    DismissError,
+    /// New pose controls: ask for a new result.
+    SetControls(Controls),
+    /// Refine the model's results, or not: ask for a new result.
+    SetRefine(bool),
     /// Use another method for the pair.
     ChooseMethod(Route),
+    /// Show a view with another colour map.
+    SetMap(Role, ColourMap),
+    /// Draw the wireframe, or not.
+    SetWireframe(bool),
+    /// Turn the camera about the vertical, or stop.
+    SetTurntable(bool),
+    /// Look from a preset direction.
+    LookFrom(Preset),
     /// Swap a and b.
     Swap,
     /// Frame the meshes.
     Fit,
+    /// A path typed into a field.
+    SetPath(PathField, String),
     /// Open a file dialog.
     Pick(Purpose),
     /// Write the result to the export path.
     ExportResult,
     /// Write the views to the screenshot path.
     SaveScreenshot,
+    /// Play the motion, or pause it.
+    SetPlaying(bool),
+    /// Loop the motion, or stop at its end.
+    SetLooping(bool),
+    /// The motion's frames a second.
+    SetFps(f32),
     /// Show this frame of the motion as a.
     ShowFrame(usize),
     /// Retarget the whole motion onto b and write it to the motion export folder.
     ExportMotion,
 }
 
+/// The panel's path fields.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum PathField {
+    Result,
+    Screenshot,
+    MotionExport,
+}
+
 impl ViewerApp {
-    /// Draws the side panel; returns what its clicks asked for.
-    pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) -> Vec<Action> {
+    /// Draws the side panel from the state; returns what its edits and clicks asked for.
+    pub(super) fn side_panel(&self, ui: &mut egui::Ui) -> Vec<Action> {
         let mut actions = Vec::new();
-        if let Some(error) = self.status.error.clone() {
+        if let Some(error) = &self.status.error {
             // Plain words: the default fonts have no warning sign (it would show as a box).
             ui.colored_label(
                 egui::Color32::from_rgb(230, 80, 80),
                 format!("error: {error}"),
             );
             if ui.button("dismiss").clicked() {
-                self.status.error = None;
+                actions.push(Action::DismissError);
             }
             ui.separator();
         }
-        if let Some(frame) = self.timeline_ui(ui) {
-            actions.push(Action::ShowFrame(frame));
-        }
         if self.motion.is_some() {
-            let (export, pick) = path_row(
+            self.timeline_ui(ui, &mut actions);
+            path_row(
                 ui,
                 "motion export folder",
-                &mut self.motion_export_path,
-                "export motion",
+                (PathField::MotionExport, &self.files.motion_export_path),
+                ("export motion", Action::Pick(Purpose::MotionExport)),
+                Action::ExportMotion,
+                &mut actions,
             );
-            if export {
-                actions.push(Action::ExportMotion);
-            }
-            if pick {
-                actions.push(Action::Pick(Purpose::MotionExport));
-            }
             self.export_ui(ui);
             ui.separator();
         }
+        self.model_ui(ui);
+        ui.separator();
+        self.method_ui(ui, &mut actions);
+        ui.separator();
+        self.controls_ui(ui, &mut actions);
+        ui.separator();
+        self.maps_ui(ui, &mut actions);
+        ui.separator();
+        self.view_ui(ui, &mut actions);
+        ui.separator();
+        self.files_ui(ui, &mut actions);
+        ui.separator();
+        ui.small(self.timings(ui.ctx()));
+        actions
+    }
+
+    fn model_ui(&self, ui: &mut egui::Ui) {
         ui.heading("Model");
-        match &self.model {
+        match &self.transfer.model {
             ModelState::Missing(why) => {
                 ui.label(why);
             }
@@ -126,10 +119,12 @@ impl ViewerApp {
                 ));
             }
         }
-        ui.separator();
+    }
+
+    fn method_ui(&self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         ui.heading("Method");
         let shared = self.scene.route(Method::Geometric);
-        let mut chosen = self.method;
+        let mut chosen = self.transfer.route;
         ui.add_enabled_ui(shared.is_ok(), |ui| {
             ui.radio_value(&mut chosen, Route::Geometric, Route::Geometric.name())
                 .on_hover_text("ARAP through vertex correspondence: b's own edges, a's rotations")
@@ -142,22 +137,27 @@ impl ViewerApp {
         });
         ui.horizontal(|ui| {
             ui.radio_value(&mut chosen, Route::Model, Route::Model.name());
-            let refine = ui
+            let mut refine = self.transfer.refine;
+            let checkbox = ui
                 .add_enabled(
                     chosen == Route::Model,
-                    egui::Checkbox::new(&mut self.refine, "refine"),
+                    egui::Checkbox::new(&mut refine, "refine"),
                 )
                 .on_hover_text("restore b's body: b's own edges, turned as the model's result is");
-            if refine.changed() {
-                actions.push(Action::Transfer);
+            if checkbox.changed() {
+                actions.push(Action::SetRefine(refine));
             }
         });
-        if chosen != self.method {
+        if chosen != self.transfer.route {
             actions.push(Action::ChooseMethod(chosen));
         }
-        ui.separator();
-        let model_ready = matches!(self.model, ModelState::Ready { .. }) && self.codes.is_some();
-        let (heading, blend_text, blend_hover) = match self.method {
+    }
+
+    fn controls_ui(&self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+        let route = self.transfer.route;
+        let model_ready = matches!(self.transfer.model, ModelState::Ready { .. })
+            && self.transfer.codes.is_some();
+        let (heading, blend_text, blend_hover) = match route {
             Route::Geometric => (
                 "Pose",
                 "blend rotations b to a",
@@ -171,17 +171,15 @@ impl ViewerApp {
             ),
         };
         ui.heading(heading);
+        let mut controls = self.transfer.controls.clone();
         let mut changed = false;
-        ui.add_enabled_ui(self.method == Route::Geometric || model_ready, |ui| {
+        ui.add_enabled_ui(route == Route::Geometric || model_ready, |ui| {
             changed |= ui
-                .add(
-                    egui::Slider::new(&mut self.controls.blend, Controls::BLEND_RANGE)
-                        .text(blend_text),
-                )
+                .add(egui::Slider::new(&mut controls.blend, Controls::BLEND_RANGE).text(blend_text))
                 .on_hover_text(blend_hover)
                 .changed();
-            ui.add_enabled_ui(self.method == Route::Model, |ui| {
-                for (k, value) in self.controls.pca.iter_mut().enumerate() {
+            ui.add_enabled_ui(route == Route::Model, |ui| {
+                for (k, value) in controls.pca.iter_mut().enumerate() {
                     changed |= ui
                         .add(
                             egui::Slider::new(value, Controls::PCA_RANGE)
@@ -196,29 +194,31 @@ impl ViewerApp {
                     actions.push(Action::Swap);
                 }
                 if ui.button("reset").clicked() {
-                    self.controls = Controls::reset(self.controls.pca.len());
+                    controls = Controls::reset(controls.pca.len());
                     changed = true;
                 }
             });
         });
         if changed {
-            actions.push(Action::Transfer);
+            actions.push(Action::SetControls(controls));
         }
-        ui.separator();
+    }
+
+    fn maps_ui(&self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         ui.heading("Colour maps");
         for role in Role::ALL {
-            let before = self.maps[role];
+            let mut map = self.view.maps[role];
             egui::ComboBox::new(("map", role as usize), role.title())
-                .selected_text(self.maps[role].name())
+                .selected_text(map.name())
                 .show_ui(ui, |ui| {
-                    for map in ColourMap::ALL {
-                        ui.selectable_value(&mut self.maps[role], map, map.name());
+                    for option in ColourMap::ALL {
+                        ui.selectable_value(&mut map, option, option.name());
                     }
                 });
-            if self.maps[role] != before {
-                self.colourings[role] = None;
+            if map != self.view.maps[role] {
+                actions.push(Action::SetMap(role, map));
             }
-            if let Some(c) = &self.colourings[role] {
+            if let Some(c) = &self.view.colourings[role] {
                 if let Some(note) = &c.note {
                     ui.small(note.as_str());
                 }
@@ -227,27 +227,34 @@ impl ViewerApp {
                 }
             }
         }
-        ui.separator();
+    }
+
+    fn view_ui(&self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         ui.heading("View");
         ui.horizontal(|ui| {
-            if ui.checkbox(&mut self.wireframe, "wireframe").changed() {
-                self.redraw = true;
+            let mut wireframe = self.view.wireframe;
+            if ui.checkbox(&mut wireframe, "wireframe").changed() {
+                actions.push(Action::SetWireframe(wireframe));
             }
             if ui.button("fit").clicked() {
                 actions.push(Action::Fit);
             }
-            ui.checkbox(&mut self.turntable, "turntable");
+            let mut turntable = self.view.turntable;
+            if ui.checkbox(&mut turntable, "turntable").changed() {
+                actions.push(Action::SetTurntable(turntable));
+            }
         });
         ui.horizontal(|ui| {
-            for preset in crate::camera::Preset::ALL {
+            for preset in Preset::ALL {
                 if ui.button(preset.name()).clicked() {
-                    self.camera.look_from(preset);
-                    self.redraw = true;
+                    actions.push(Action::LookFrom(preset));
                 }
             }
         });
         ui.small("click a view to pick a vertex");
-        ui.separator();
+    }
+
+    fn files_ui(&self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         ui.heading("Files");
         ui.horizontal(|ui| {
             for (label, purpose) in [
@@ -261,54 +268,77 @@ impl ViewerApp {
                 }
             }
         });
-        let (export, pick_export) =
-            path_row(ui, "result file", &mut self.export_path, "export result");
-        if export {
-            actions.push(Action::ExportResult);
-        }
-        if pick_export {
-            actions.push(Action::Pick(Purpose::ExportResult));
-        }
-        let (shot, pick_shot) = path_row(
+        path_row(
+            ui,
+            "result file",
+            (PathField::Result, &self.files.export_path),
+            ("export result", Action::Pick(Purpose::ExportResult)),
+            Action::ExportResult,
+            actions,
+        );
+        path_row(
             ui,
             "screenshot file",
-            &mut self.screenshot_path,
-            "screenshot",
+            (PathField::Screenshot, &self.files.screenshot_path),
+            ("screenshot", Action::Pick(Purpose::Screenshot)),
+            Action::SaveScreenshot,
+            actions,
         );
-        if shot {
-            actions.push(Action::SaveScreenshot);
-        }
-        if pick_shot {
-            actions.push(Action::Pick(Purpose::Screenshot));
-        }
         if let Some(message) = &self.status.message {
             ui.small(message.as_str());
         }
-        ui.separator();
-        ui.small(self.timings(ui.ctx()));
-        actions
     }
 
     /// Carries out what the panel asked for, in order.
     pub(super) fn apply(&mut self, ctx: &egui::Context, actions: Vec<Action>) {
         for action in actions {
             match action {
-                Action::Transfer => {
-                    self.forget_frames();
-                    self.request_result();
+                Action::DismissError => self.status.error = None,
+                Action::SetControls(controls) => {
+                    self.transfer.controls = controls;
+                    self.controls_changed();
                 }
-                Action::ShowFrame(frame) => self.show_frame(frame),
-                Action::ExportMotion => self.export_motion(ctx),
+                Action::SetRefine(refine) => {
+                    self.transfer.refine = refine;
+                    self.controls_changed();
+                }
                 Action::ChooseMethod(method) => self.choose_method(method),
+                Action::SetMap(role, map) => {
+                    self.view.maps[role] = map;
+                    self.view.outdate(role);
+                }
+                Action::SetWireframe(on) => {
+                    self.view.wireframe = on;
+                    self.view.redraw = true;
+                }
+                Action::SetTurntable(on) => self.view.turntable = on,
+                Action::LookFrom(preset) => {
+                    self.view.camera.look_from(preset);
+                    self.view.redraw = true;
+                }
                 Action::Swap => {
                     self.motion = None; // a frame becomes b: the motion ends
                     self.scene.swap();
                     self.new_pair();
                 }
                 Action::Fit => self.fit(),
+                Action::SetPath(field, path) => *self.files.path_mut(field) = path,
                 Action::Pick(purpose) => self.pick(purpose),
                 Action::ExportResult => self.export_result(),
                 Action::SaveScreenshot => self.save_screenshot(),
+                Action::SetPlaying(on) => self.set_playing(on),
+                Action::SetLooping(on) => {
+                    if let Some(motion) = &mut self.motion {
+                        motion.looping = on;
+                    }
+                }
+                Action::SetFps(fps) => {
+                    if let Some(motion) = &mut self.motion {
+                        motion.fps = fps;
+                    }
+                }
+                Action::ShowFrame(frame) => self.show_frame(frame),
+                Action::ExportMotion => self.export_motion(ctx),
             }
         }
     }
@@ -324,9 +354,9 @@ impl ViewerApp {
         format!(
             "frame {:.1} ms · views {} · transfer {} · slider to result {}",
             ctx.input(|i| i.unstable_dt) * 1e3,
-            ms(self.timings.draw),
-            ms(self.timings.transfer),
-            ms(self.timings.latency)
+            ms(self.transfer.timings.draw),
+            ms(self.transfer.timings.transfer),
+            ms(self.transfer.timings.latency)
         )
     }
 }

@@ -52,30 +52,34 @@ impl Requests {
 impl ViewerApp {
     /// Asks for the result of the current method and controls.
     pub(super) fn request_result(&mut self) {
-        let request = match self.method {
+        let request = match self.transfer.route {
             Route::Geometric => Request::Geometric {
-                blend: self.controls.blend,
+                blend: self.transfer.controls.blend,
             },
             Route::Model => {
-                let (Some(codes), ModelState::Ready { metadata, .. }) = (&self.codes, &self.model)
+                let (Some(codes), ModelState::Ready { metadata, .. }) =
+                    (&self.transfer.codes, &self.transfer.model)
                 else {
                     return;
                 };
                 Request::Model {
-                    code: self
-                        .controls
-                        .code(&codes.pose, &codes.shape, &metadata.pose_pca),
-                    refine: self.refine,
+                    code: self.transfer.controls.code(
+                        &codes.pose,
+                        &codes.shape,
+                        &metadata.pose_pca,
+                    ),
+                    refine: self.transfer.refine,
                 }
             }
         };
-        self.requests.next_id += 1;
-        self.requests
+        self.transfer.requests.next_id += 1;
+        self.transfer
+            .requests
             .sent
-            .push((self.requests.next_id, Instant::now()));
+            .push((self.transfer.requests.next_id, Instant::now()));
         self.worker.send(Job::Result {
-            key: self.requests.key(self.frame()),
-            id: self.requests.next_id,
+            key: self.transfer.requests.key(self.frame()),
+            id: self.transfer.requests.next_id,
             request,
         });
     }
@@ -84,57 +88,66 @@ impl ViewerApp {
         while let Some(reply) = self.worker.try_recv() {
             match reply {
                 Reply::Model(Ok((metadata, path))) => {
-                    self.controls = Controls::reset(metadata.pose_pca.std.len());
+                    self.transfer.controls = Controls::reset(metadata.pose_pca.std.len());
                     self.status.message = Some(format!("model {}", path.display()));
-                    self.model = ModelState::Ready {
+                    self.transfer.model = ModelState::Ready {
                         metadata: Box::new(metadata),
                         path,
                     };
                 }
                 Reply::Model(Err(e)) => {
-                    if let ModelState::Loading(path) = &self.model {
-                        self.model = ModelState::Missing(format!("{}: unusable", path.display()));
+                    if let ModelState::Loading(path) = &self.transfer.model {
+                        self.transfer.model =
+                            ModelState::Missing(format!("{}: unusable", path.display()));
                     }
-                    self.status.error = Some(e.to_string());
+                    self.status.error = Some(e.into());
                 }
                 Reply::Codes {
                     generation,
                     frame,
                     codes,
-                } if generation == self.requests.generation && frame == self.frame() => match codes
-                {
-                    Ok(codes) => {
-                        self.codes = Some(codes);
-                        let cached = self
-                            .motion
-                            .as_ref()
-                            .is_some_and(|m| m.cache.contains_key(&m.frame));
-                        if self.method == Route::Model && !cached {
-                            self.request_result();
+                } if generation == self.transfer.requests.generation && frame == self.frame() => {
+                    match codes {
+                        Ok(codes) => {
+                            self.transfer.codes = Some(codes);
+                            let cached = self
+                                .motion
+                                .as_ref()
+                                .is_some_and(|m| m.cache.contains_key(&m.frame));
+                            if self.transfer.route == Route::Model && !cached {
+                                self.request_result();
+                            }
                         }
+                        Err(e) => self.status.error = Some(e.into()),
                     }
-                    Err(e) => self.status.error = Some(e.to_string()),
-                },
+                }
                 Reply::Result {
                     key,
                     id,
                     result,
                     elapsed,
-                } if key.generation == self.requests.generation && id > self.requests.shown_id => {
+                } if key.generation == self.transfer.requests.generation
+                    && id > self.transfer.requests.shown_id =>
+                {
                     // This reply answers its request and every older one (the worker skips
                     // to the newest), whether it brings a mesh or an error.
-                    self.requests.shown_id = id;
-                    let answered = self.requests.sent.iter().position(|(i, _)| *i == id);
-                    let sent =
-                        answered.and_then(|pos| self.requests.sent.drain(..=pos).next_back());
+                    self.transfer.requests.shown_id = id;
+                    let answered = self
+                        .transfer
+                        .requests
+                        .sent
+                        .iter()
+                        .position(|(i, _)| *i == id);
+                    let sent = answered
+                        .and_then(|pos| self.transfer.requests.sent.drain(..=pos).next_back());
                     match result {
                         Ok(mesh) => {
-                            self.timings.transfer = Some(elapsed);
+                            self.transfer.timings.transfer = Some(elapsed);
                             if let Some((_, at)) = sent {
-                                self.timings.latency = Some(at.elapsed());
+                                self.transfer.timings.latency = Some(at.elapsed());
                             }
                             if let Some(motion) = &mut self.motion
-                                && self.requests.cacheable(key)
+                                && self.transfer.requests.cacheable(key)
                             {
                                 motion.cache.insert(key.frame, mesh.clone());
                             }
@@ -142,7 +155,7 @@ impl ViewerApp {
                                 self.set_result(mesh);
                             }
                         }
-                        Err(e) => self.status.error = Some(e.to_string()),
+                        Err(e) => self.status.error = Some(e.into()),
                     }
                 }
                 _ => {} // a reply for a pair that is gone
@@ -153,8 +166,8 @@ impl ViewerApp {
     pub(super) fn set_result(&mut self, mesh: Arc<Mesh>) {
         self.scene.result = Some(mesh);
         // Maps of b and the result depend on the result.
-        self.colourings[Role::Shape] = None;
-        self.colourings[Role::Result] = None;
+        self.view.outdate(Role::Shape);
+        self.view.outdate(Role::Result);
     }
 }
 

@@ -52,7 +52,9 @@ fn resident_bytes() -> Option<u64> {
 impl ViewerApp {
     /// One frame of `--soak`.
     pub(super) fn soak_frame(&mut self, ctx: &egui::Context) {
-        let Some(soak) = &mut self.soak else { return };
+        let Some(soak) = &mut self.capture.soak else {
+            return;
+        };
         ctx.request_repaint();
         if soak.reported || (soak.start.is_none() && self.scene.result.is_none()) {
             return;
@@ -70,7 +72,7 @@ impl ViewerApp {
                     motion.looping = true;
                 }
                 None => {
-                    self.controls.blend = blend_at(elapsed.as_secs_f32());
+                    self.transfer.controls.blend = blend_at(elapsed.as_secs_f32());
                     self.request_result();
                 }
             }
@@ -79,7 +81,10 @@ impl ViewerApp {
         if let Some(motion) = &mut self.motion {
             motion.playing = false;
         }
-        let (sent, unanswered) = (self.requests.next_id, self.requests.sent.len());
+        let (sent, unanswered) = (
+            self.transfer.requests.next_id,
+            self.transfer.requests.sent.len(),
+        );
         if unanswered > 0 && elapsed < soak.duration + GRACE {
             return;
         }
