@@ -424,18 +424,7 @@ def test_a_copied_executable_finds_the_bundled_model_beside_it(
 ) -> None:
     """The bundled model is looked for at run time: in assets/ beside the executable (an
     install), not at the path of the checkout it was built in."""
-    build = subprocess.run(
-        ["cargo", "build", "-q", "-p", "iep-infer", "--bin", "iep", "--message-format=json"],
-        cwd=REPO,
-        check=True,
-        capture_output=True,
-        text=True,
-    )
-    built = next(
-        json.loads(line)["executable"]
-        for line in build.stdout.splitlines()
-        if json.loads(line).get("executable")
-    )
+    built = iep_binary()
     install = tmp_path / "install"
     (install / "assets").mkdir(parents=True)
     exe = install / "iep"
