@@ -21,8 +21,8 @@ step "cargo test"
 cargo test --workspace
 # Criterion runs each benchmark once under `cargo test`: a smoke test built with the tests'
 # own dependencies, not a second, optimised build of wgpu and libtorch's bindings.
-step "cargo test --benches (each benchmark once)"
-cargo test --workspace --benches
+step "cargo test --bench '*' (each benchmark once)"
+cargo test --workspace --bench '*'
 step "ruff"
 .venv/bin/ruff check python-train tests crates/iep-infer/tests
 .venv/bin/ruff format --check python-train tests crates/iep-infer/tests
