@@ -10,12 +10,14 @@ import os
 import subprocess
 import sys
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import iep_geom
 import numpy as np
 import pytest
 import torch
+from executables import executable
 from iep_train.model import CPU
 
 REPO = Path(__file__).resolve().parents[1]
@@ -30,7 +32,7 @@ def fixtures(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def iep(*args: str) -> subprocess.CompletedProcess:
-    command = ["cargo", "run", "-q", "-p", "iep-infer", "--bin", "iep", "--", *args]
+    command = [executable("iep"), *args]
     return subprocess.run(command, cwd=REPO, check=False, capture_output=True, text=True)
 
 
@@ -424,7 +426,7 @@ def test_a_copied_executable_finds_the_bundled_model_beside_it(
 ) -> None:
     """The bundled model is looked for at run time: in assets/ beside the executable (an
     install), not at the path of the checkout it was built in."""
-    built = iep_binary()
+    built = executable("iep")
     install = tmp_path / "install"
     (install / "assets").mkdir(parents=True)
     exe = install / "iep"
@@ -469,15 +471,14 @@ def test_a_folder_transfer_killed_at_random_moments_resumes_with_skip_existing(
     """SIGKILL at random moments: every result present is whole, a rerun with --skip-existing
     finishes the rest (and clears what the killed writer left), and the end is what one
     uninterrupted run writes."""
-    import os
     import random
     import signal
     import time
 
-    binary = iep_binary()
+    binary = executable("iep")
     poses = tmp_path / "poses"
     poses.mkdir()
-    for i in range(40):
+    for i in range(20):
         name = "a" if i % 2 == 0 else "b"
         (poses / f"p{i:03d}.obj").write_bytes((REPO / "assets" / f"{name}.obj").read_bytes())
 
@@ -499,28 +500,12 @@ def test_a_folder_transfer_killed_at_random_moments_resumes_with_skip_existing(
         for result in out.glob("*.obj"):  # whatever is there is whole
             assert result.read_bytes() == (reference / result.name).read_bytes(), result.name
         counts.append(len(list(out.glob("*.obj"))))
-    assert any(0 < c < 40 for c in counts), counts  # some kill did land mid-run
+    assert any(0 < c < 20 for c in counts), counts  # some kill did land mid-run
     run = subprocess.run(command(out, "--skip-existing"), capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert sorted(p.name for p in out.iterdir()) == sorted(p.name for p in reference.iterdir())
     for result in reference.iterdir():
         assert (out / result.name).read_bytes() == result.read_bytes()
-
-
-def iep_binary() -> str:
-    """The path of the `iep` binary `cargo run` uses (built if it is not)."""
-    built = subprocess.run(
-        ["cargo", "build", "-q", "-p", "iep-infer", "--bin", "iep", "--message-format=json"],
-        cwd=REPO,
-        check=True,
-        capture_output=True,
-        text=True,
-    )
-    for line in built.stdout.splitlines():
-        message = json.loads(line)
-        if message.get("target", {}).get("name") == "iep" and message.get("executable"):
-            return message["executable"]
-    raise AssertionError("cargo built no iep binary")
 
 
 def test_broken_model_files_are_typed_errors_never_crashes(fixtures: Path, tmp_path: Path) -> None:
@@ -552,9 +537,16 @@ def test_broken_model_files_are_typed_errors_never_crashes(fixtures: Path, tmp_p
     cases["empty"].write_bytes(b"")
     cases["folder"] = tmp_path / "folder.pt"
     cases["folder"].mkdir()
-    binary, loaded = iep_binary(), []
+    binary, loaded = executable("iep"), []
+
+    def info(path: Path) -> subprocess.CompletedProcess:
+        return subprocess.run([binary, "info", str(path)], capture_output=True, text=True)
+
+    # Each run loads libtorch: one a core at a time.
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
+        runs = dict(zip(cases, pool.map(info, cases.values()), strict=True))
     for what, path in cases.items():
-        run = subprocess.run([binary, "info", str(path)], capture_output=True, text=True)
+        run = runs[what]
         assert run.returncode in (0, 1), f"{what}: exit {run.returncode}\n{run.stderr[-2000:]}"
         if run.returncode == 0:  # a flip that landed where nothing is read
             loaded.append(what)

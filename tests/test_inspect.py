@@ -6,6 +6,7 @@ import subprocess
 from pathlib import Path
 
 import iep_geom
+from executables import executable
 
 REPO = Path(__file__).resolve().parents[1]
 BODY = REPO / "assets" / "body_6890.obj"
@@ -13,7 +14,7 @@ BODY = REPO / "assets" / "body_6890.obj"
 
 def inspect(mesh: str) -> subprocess.CompletedProcess:
     """Runs the inspect example on `mesh`."""
-    command = ["cargo", "run", "-q", "-p", "iep-geom", "--example", "inspect", "--", mesh]
+    command = [executable("inspect"), mesh]
     return subprocess.run(command, cwd=REPO, check=False, capture_output=True, text=True)
 
 

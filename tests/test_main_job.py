@@ -1,4 +1,4 @@
-"""End to end: the README's main job, `cargo run -p iep-viewer` with no arguments (the bundled
+"""End to end: the README's main job, the viewer with no arguments (the bundled
 sample meshes, which share faces, so the geometric transfer; the bundled model loaded beside
 it), opens its window under Xvfb, shows the result, captures the window and closes; without a
 display it says what to do; headless, `--screenshot` renders the same scene."""
@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from executables import executable
 from PIL import Image
 
 REPO = Path(__file__).resolve().parents[1]
-VIEWER = ["cargo", "run", "-q", "-p", "iep-viewer", "--"]
 
 
 @pytest.fixture
@@ -26,9 +26,8 @@ def run_viewer(
     args: list[str], env: dict[str, str], under: tuple[str, ...] = ()
 ) -> subprocess.CompletedProcess:
     """Runs the main job's command with `args`, optionally under another command (xvfb-run)."""
-    return subprocess.run(
-        [*under, *VIEWER, *args], cwd=REPO, env=env, capture_output=True, text=True, timeout=600
-    )
+    command = [*under, executable("iep-viewer"), *args]
+    return subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
 
 
 def foreground(image: np.ndarray) -> np.ndarray:
