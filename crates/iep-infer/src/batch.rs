@@ -87,13 +87,19 @@ impl Batch<'_> {
         let todo: Vec<usize> = (0..jobs.len())
             .filter(|&k| !(self.skip_existing && paths[k].exists()))
             .collect();
+        // The glTF file wants every result: those made now are kept, those kept from an earlier
+        // run are read back.
+        let mut made: Vec<Option<Mesh>> = vec![None; jobs.len()];
         for (done, &k) in todo.iter().enumerate() {
             let result = make(k)?;
             iep_geom::save_mesh(&paths[k], &result).map_err(InferError::Geom)?;
+            if self.glb.is_some() {
+                made[k] = Some(result);
+            }
             progress(done + 1, todo.len());
         }
         if let Some((glb, fps)) = self.glb {
-            write_glb(glb, fps, jobs, &paths)?;
+            write_glb(glb, fps, jobs, &paths, made)?;
         }
         Ok(Written {
             kept: jobs.len() - todo.len(),
@@ -103,12 +109,22 @@ impl Batch<'_> {
     }
 }
 
-/// The results at `paths`, read back (some may have been kept from an earlier run), as one
-/// glTF file.
-fn write_glb(glb: &Path, fps: f32, jobs: &[Job], paths: &[PathBuf]) -> Result<()> {
-    let frames = paths
-        .iter()
-        .map(|p| iep_geom::load_mesh(p).map_err(InferError::Geom))
+/// Every result as one glTF file: `made` where a result was made now, else read back from
+/// its path (kept from an earlier run).
+fn write_glb(
+    glb: &Path,
+    fps: f32,
+    jobs: &[Job],
+    paths: &[PathBuf],
+    made: Vec<Option<Mesh>>,
+) -> Result<()> {
+    let frames = made
+        .into_iter()
+        .zip(paths)
+        .map(|(mesh, path)| match mesh {
+            Some(mesh) => Ok(mesh),
+            None => iep_geom::load_mesh(path).map_err(InferError::Geom),
+        })
         .collect::<Result<Vec<_>>>()?;
     let names: Vec<String> = jobs.iter().map(|j| j.name.clone()).collect();
     iep_geom::io::write_motion_glb(glb, &frames, &names, fps).map_err(InferError::Geom)
