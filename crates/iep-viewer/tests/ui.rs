@@ -90,6 +90,13 @@ fn shows(harness: &Harness<'_, ViewerApp>, text: &str) -> bool {
         .is_some()
 }
 
+/// Runs a fixed number of frames (enough for a click or a drop to take effect and show).
+/// Not `Harness::run`: it fails when repaints are still being asked for after its step limit,
+/// and the worker and the colouring thread ask for them at their own times.
+fn run_frames(harness: &mut Harness<'_, ViewerApp>) {
+    harness.run_steps(4);
+}
+
 /// A file on disk, dropped as the window system hands it over.
 #[derive(Debug)]
 struct Dropped(PathBuf);
@@ -111,7 +118,7 @@ fn drop_file(harness: &mut Harness<'_, ViewerApp>, path: &Path, at: egui::Pos2) 
         .input_mut()
         .dropped_files
         .push(std::sync::Arc::new(Dropped(path.to_path_buf())));
-    harness.run();
+    run_frames(harness);
 }
 
 /// Drags the slider labelled `label` from its handle at `from` (a fraction of its width) to `to`.
@@ -222,7 +229,7 @@ fn a_broken_obj_dropped_on_a_view_shows_its_error_and_keeps_the_mesh() {
     ));
 
     h.get_by_label("dismiss").click();
-    h.run();
+    run_frames(&mut h);
     assert!(h.state().error().is_none());
     assert!(!shows(&h, "broken.obj"));
 }
@@ -406,7 +413,7 @@ fn clicking_a_view_picks_a_vertex_and_shows_its_index_and_value() {
         pressed: false,
         modifiers: egui::Modifiers::NONE,
     });
-    h.run();
+    run_frames(&mut h);
     let text = h
         .state()
         .picked(Role::Result)
@@ -418,9 +425,9 @@ fn clicking_a_view_picks_a_vertex_and_shows_its_index_and_value() {
     // With a colour map, the pick shows the vertex's value.
     h.get_by_role_and_label(egui::Role::ComboBox, Role::Result.title())
         .click();
-    h.run();
+    run_frames(&mut h);
     h.get_by_label(ColourMap::Displacement.name()).click();
-    h.run();
+    run_frames(&mut h);
     // The map's colours are computed off the UI thread, and come a few frames later.
     wait_for(&mut h, "displacement colours", |app| {
         app.picked(Role::Result)
@@ -439,14 +446,14 @@ fn camera_presets_turn_the_views() {
     settle(&mut h);
     let front = result_view(&mut h);
     h.get_by_label("side").click();
-    h.run();
+    run_frames(&mut h);
     let side = result_view(&mut h);
     assert!(
         changed_fraction(&front, &side) > 0.02,
         "the side view differs"
     );
     h.get_by_label("front").click();
-    h.run();
+    run_frames(&mut h);
     let again = result_view(&mut h);
     assert!(
         changed_fraction(&front, &again) < 0.001,
@@ -470,7 +477,7 @@ fn the_motion_exports_from_its_button_as_frames_and_a_gltf_file() {
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
     h.get_by_role_and_label(egui::Role::TextInput, "motion export folder")
         .type_text(folder.to_str().unwrap());
-    h.run();
+    run_frames(&mut h);
     h.get_by_label("export motion").click();
     h.run_steps(2);
     wait_for(&mut h, "the export to finish", |app| !app.exporting());
