@@ -560,18 +560,33 @@ def test_python_transfer_is_the_pipeline_iep_transfer_runs(
 ) -> None:
     """``iep_train.transfer`` makes what ``iep transfer`` makes with the same options: the
     geometric transfer where the faces are shared, the model refined or raw where not, a
-    point set through the model, and the same refusal of the geometric method on other faces."""
+    point set through the model, meshes in another frame (detected or given), and the same
+    refusal of the geometric method on other faces."""
     import iep_train
 
     model = str(fixtures / "model.pt")
     a, b = REPO / "assets" / "a.obj", REPO / "assets" / "b.obj"
     points = write_points(tmp_path / "points.ply", iep_geom.load_mesh(a)[0][::3])
+    # Both meshes in SMPL's frame (y up, facing +z): detected, and given.
+    smpl = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], dtype=np.float32)
+    a_smpl, shape_smpl = tmp_path / "a_smpl.obj", tmp_path / "shape_smpl.obj"
+    for mesh, turned in ((a, a_smpl), (small_shape, shape_smpl)):
+        v, f = iep_geom.load_mesh(mesh)
+        iep_geom.save_mesh(turned, v @ smpl.T, f)
+    given = ["--up", "+y", "--front", "+z"]
     cases = [
         (a, b, [], {}),
         (a, small_shape, ["--model", model], {"model": model}),
         (a, small_shape, ["--model", model, "--no-refine"], {"model": model, "refine": False}),
         (points, small_shape, ["--model", model], {"model": model}),
         (a, b, ["--model", model, "--method", "model"], {"model": model, "method": "model"}),
+        (a_smpl, shape_smpl, ["--model", model], {"model": model}),
+        (
+            a_smpl,
+            shape_smpl,
+            ["--model", model, *given],
+            {"model": model, "up": "+y", "front": "+z"},
+        ),
     ]
     for k, (pose, shape, flags, options) in enumerate(cases):
         out = tmp_path / f"cli_{k}.obj"

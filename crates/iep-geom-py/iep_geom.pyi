@@ -30,6 +30,7 @@ __all__ = [
     "distortion_ranking_pair",
     "edge_length_error",
     "edges",
+    "frame_rotation",
     "geodesic_distortion",
     "load_mesh",
     "load_points",
@@ -112,6 +113,12 @@ def edge_length_error(a: ArrayLike, b: ArrayLike, f: ArrayLike) -> float: ...
 def route(
     method: str, p: ArrayLike, fp: ArrayLike | None, s: ArrayLike, fs: ArrayLike
 ) -> Literal["geometric", "model"]: ...
+def frame_rotation(
+    p: ArrayLike,
+    f: ArrayLike | None = None,
+    up: str | None = None,
+    front: str | None = None,
+) -> _F64: ...
 def correspondence_transfer(
     p: ArrayLike,
     s: ArrayLike,

@@ -464,3 +464,24 @@ def test_a_write_that_runs_out_of_room_says_so_and_keeps_the_previous_file(tmp_p
     assert "body.obj: no space to write it" in run.stderr, run.stderr[-1000:]
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["body.obj"]
+
+
+def test_frame_rotation_reads_a_body_in_smpls_frame_and_takes_given_axes() -> None:
+    v, f = iep_geom.load_mesh(REPO / "assets" / "a.obj")
+    np.testing.assert_array_equal(iep_geom.frame_rotation(v, f), np.eye(3))
+    ours_to_smpl = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], dtype=np.float64)
+    turned = (v @ ours_to_smpl.T).astype(np.float32)
+    rotation = iep_geom.frame_rotation(turned, f)
+    np.testing.assert_allclose(rotation, ours_to_smpl.T, atol=1e-12)
+    np.testing.assert_allclose(turned @ rotation.T, v, atol=1e-6)
+    # Given axes win; a point set takes what is given, the canonical frame otherwise.
+    told = iep_geom.frame_rotation(turned, f, up="+z", front="-y")
+    np.testing.assert_array_equal(told, np.eye(3))
+    np.testing.assert_array_equal(iep_geom.frame_rotation(turned), np.eye(3))
+    np.testing.assert_allclose(
+        iep_geom.frame_rotation(turned, None, "+y", "+z"), ours_to_smpl.T, atol=1e-12
+    )
+    with pytest.raises(ValueError, match="not an axis"):
+        iep_geom.frame_rotation(v, f, up="up")
+    with pytest.raises(ValueError, match="parallel"):
+        iep_geom.frame_rotation(v, f, up="+x", front="-x")

@@ -12,6 +12,7 @@
 
 mod arap;
 mod convert;
+mod frame;
 mod functions;
 mod geodesic;
 mod trees;
@@ -45,6 +46,7 @@ fn iep_geom_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<arap::PyArap>()?;
     m.add_function(wrap_pyfunction!(arap::correspondence_transfer, m)?)?;
     m.add_function(wrap_pyfunction!(arap::route, m)?)?;
+    m.add_function(wrap_pyfunction!(frame::frame_rotation, m)?)?;
     m.add_function(wrap_pyfunction!(functions::edge_length_error, m)?)?;
     m.add_function(wrap_pyfunction!(functions::load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(functions::load_points, m)?)?;

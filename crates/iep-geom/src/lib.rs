@@ -22,6 +22,7 @@
 
 pub mod arap;
 pub mod error;
+pub mod frame;
 pub mod fs;
 pub mod geodesic;
 pub mod io;
@@ -37,6 +38,7 @@ pub mod topology;
 
 pub use arap::{Arap, Constraints, ShapeTransfer, TransferOptions, correspondence_transfer};
 pub use error::{GeomError, MeshProblem, Result};
+pub use frame::{Axes, Axis, Frame};
 pub use geodesic::{
     Connectivity, DEFAULT_ALL_PAIRS_BUDGET, DEFAULT_PATCH_SIZE, DistanceMatrix, GeodesicGraph,
     Patch, PathIncidence, PathTrees, links, regional_batch,

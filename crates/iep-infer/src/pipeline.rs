@@ -1,11 +1,12 @@
 //! One transfer pipeline for every front end (the `iep` command line, the viewer): which
-//! method puts a pose on a body, the refinement of the model's results, and the shape source's
-//! factorisations, computed the first time they are needed and kept for every pose put on it.
+//! method puts a pose on a body, the frames the model reads its inputs in, the refinement of
+//! the model's results, and the shape source's factorisations, computed the first time they
+//! are needed and kept for every pose put on it.
 
 use std::sync::Arc;
 
 use iep_geom::glam::DMat3;
-use iep_geom::{Mesh, Method, Route, ShapeTransfer, TransferOptions};
+use iep_geom::{Axes, Frame, Mesh, Method, Route, ShapeTransfer, TransferOptions};
 
 use crate::assets::bundled;
 use crate::error::{InferError, Result};
@@ -24,6 +25,10 @@ pub struct Settings {
     pub model: ModelSource,
     /// Where the model runs when the pipeline loads it.
     pub device: Device,
+    /// The inputs' up and front where known; the model reads both inputs turned into its
+    /// canonical frame (detected where not given, [`Axes`]) and the result is turned back into
+    /// the shape source's.
+    pub axes: Axes,
 }
 
 impl Default for Settings {
@@ -35,6 +40,7 @@ impl Default for Settings {
             refine: true,
             model: ModelSource::Bundled,
             device: Device::best_available(),
+            axes: Axes::default(),
         }
     }
 }
@@ -71,6 +77,8 @@ pub struct Pipeline {
     model: Option<Arc<Model>>,
     geometric: Option<ShapeTransfer>,
     refiner: Option<ShapeTransfer>,
+    /// The shape source's frame and the shape source turned into the canonical frame.
+    canonical: Option<(Frame, Arc<Mesh>)>,
 }
 
 impl Pipeline {
@@ -83,6 +91,7 @@ impl Pipeline {
             model: None,
             geometric: None,
             refiner: None,
+            canonical: None,
         };
         pipeline.set_model(model);
         pipeline
@@ -122,6 +131,17 @@ impl Pipeline {
         self.settings.refine = refine;
     }
 
+    /// The inputs' axes from now on (the shape source's frame is read again).
+    pub fn set_axes(&mut self, axes: Axes) {
+        self.settings.axes = axes;
+        self.canonical = None;
+    }
+
+    /// The shape source's frame: given by the settings' axes, detected where not.
+    pub fn shape_frame(&mut self) -> Result<Frame> {
+        Ok(self.canonical()?.0)
+    }
+
     /// The route `pose` takes (see [`Method::route`], the one policy).
     pub fn route(&self, pose: &PoseSource) -> Result<Route> {
         self.settings
@@ -154,8 +174,11 @@ impl Pipeline {
                 .map_err(InferError::Transfer),
             (Route::Geometric, PoseSource::Points(_)) => unreachable!("routed by shared faces"),
             (Route::Model, PoseSource::Mesh(mesh)) => {
-                let raw = self.needed_model()?.transfer(mesh, &self.shape)?;
-                self.finish(raw)
+                let model = self.needed_model()?;
+                let pose = self.canonical_pose(mesh)?;
+                let (frame, shape) = self.canonical()?;
+                let raw = model.transfer(&pose, &shape)?;
+                self.finish(self.back(frame, &raw)?)
             }
             (Route::Model, PoseSource::Points(_)) => {
                 let code = self.encode(pose)?;
@@ -168,15 +191,25 @@ impl Pipeline {
     pub fn encode(&mut self, pose: &PoseSource) -> Result<PoseCode> {
         let model = self.needed_model()?;
         match pose {
-            PoseSource::Mesh(mesh) => model.encode_pose(mesh),
-            PoseSource::Points(points) => model.encode_points(points),
+            PoseSource::Mesh(mesh) => model.encode_pose(&self.canonical_pose(mesh)?),
+            PoseSource::Points(points) => {
+                let frame = self
+                    .settings
+                    .axes
+                    .frame_of_points()
+                    .map_err(InferError::Geom)?;
+                model.encode_points(&frame.to_canonical(points))
+            }
         }
     }
 
     /// The pose codes of `pose` and of the shape source, in one batch where the vertex counts
     /// agree.
     pub fn codes(&mut self, pose: &Mesh) -> Result<Codes> {
-        let mut codes = self.needed_model()?.encode_poses(&[pose, &self.shape])?;
+        let model = self.needed_model()?;
+        let pose = self.canonical_pose(pose)?;
+        let (_, shape) = self.canonical()?;
+        let mut codes = model.encode_poses(&[&pose, &shape])?;
         let shape = codes.pop().expect("two codes");
         let pose = codes.pop().expect("two codes");
         Ok(Codes { pose, shape })
@@ -185,8 +218,10 @@ impl Pipeline {
     /// The shape source re-posed by `code` through the model, refined unless the settings say
     /// otherwise.
     pub fn decode(&mut self, code: &PoseCode) -> Result<Mesh> {
-        let raw = self.needed_model()?.decode(code, &self.shape)?;
-        self.finish(raw)
+        let model = self.needed_model()?;
+        let (frame, shape) = self.canonical()?;
+        let raw = model.decode(code, &shape)?;
+        self.finish(self.back(frame, &raw)?)
     }
 
     /// The geometric transfer's per-vertex rotations of `pose` (which must share the shape
@@ -218,6 +253,39 @@ impl Pipeline {
             why,
             source: Box::new(source),
         })
+    }
+
+    /// The shape source's frame and the shape source in the canonical frame, the first time.
+    fn canonical(&mut self) -> Result<(Frame, Arc<Mesh>)> {
+        if self.canonical.is_none() {
+            let frame = self
+                .settings
+                .axes
+                .frame_of(&self.shape)
+                .map_err(InferError::Geom)?;
+            let turned = self
+                .shape
+                .with_positions(frame.to_canonical(self.shape.positions()))?;
+            self.canonical = Some((frame, Arc::new(turned)));
+        }
+        Ok(self.canonical.clone().expect("just made"))
+    }
+
+    /// A pose source mesh in the canonical frame (its own frame given or detected).
+    fn canonical_pose(&self, pose: &Mesh) -> Result<Mesh> {
+        let frame = self
+            .settings
+            .axes
+            .frame_of(pose)
+            .map_err(InferError::Geom)?;
+        Ok(pose.with_positions(frame.to_canonical(pose.positions()))?)
+    }
+
+    /// A result in the canonical frame turned back into the shape source's.
+    fn back(&self, frame: Frame, result: &Mesh) -> Result<Mesh> {
+        Ok(self
+            .shape
+            .with_positions(frame.from_canonical(result.positions()))?)
     }
 
     /// A model's result, refined when the settings say so.

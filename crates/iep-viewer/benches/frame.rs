@@ -35,7 +35,12 @@ fn bench(c: &mut Criterion) {
     };
     let model = Model::load(Path::new(ASSETS).join("model.pt"), Device::Cpu).unwrap();
     let pca = model.metadata().pose_pca.clone();
-    let mut raw = pipeline(scene.shape.mesh.clone(), Some(Arc::new(model)), false);
+    let mut raw = pipeline(
+        scene.shape.mesh.clone(),
+        Some(Arc::new(model)),
+        false,
+        Default::default(),
+    );
     let codes = raw.codes(&scene.pose.mesh).unwrap();
     let mut offscreen = Offscreen::new(400, 600).unwrap();
     eprintln!("adapter: {}", offscreen.adapter.name);
@@ -84,14 +89,14 @@ fn bench(c: &mut Criterion) {
         raw.decode(&code).unwrap()
     });
     // The geometric slider: a's rotations once, then a blend a step (as the worker does).
-    let mut onto_b = pipeline(scene.shape.mesh.clone(), None, true);
+    let mut onto_b = pipeline(scene.shape.mesh.clone(), None, true, Default::default());
     let rotations = onto_b.rotations(&scene.pose.mesh).unwrap();
     slider("slider to result (geometric)", &mut |blend| {
         onto_b
             .blend(&scene.pose.mesh, &rotations, f64::from(blend))
             .unwrap()
     });
-    let mut onto_a = pipeline(scene.pose.mesh.clone(), None, true);
+    let mut onto_a = pipeline(scene.pose.mesh.clone(), None, true, Default::default());
     let motion: Vec<Arc<iep_geom::Mesh>> = (0..=10)
         .map(|k| {
             let towards_b = controls(k as f32 / 10.0);

@@ -1,8 +1,11 @@
 //! The orbit camera the three views share.
 
-use glam::{Mat4, Vec3};
+use glam::{Mat3, Mat4, Vec3};
 
-/// An orbit camera around `target`, Z up (anny's and iep's body frame: bodies face −Y).
+/// An orbit camera around `target`. Its own frame is Z up with the front view along +Y (the
+/// canonical body frame: bodies face −Y); `turn` takes world coordinates into it, so that a
+/// body of another frame (SMPL's is Y up, facing +Z) is seen standing
+/// ([`OrbitCamera::fit_turned`] with the body's [`iep_geom::Frame::rotation`]).
 ///
 /// ```
 /// use iep_viewer::camera::OrbitCamera;
@@ -24,6 +27,8 @@ pub struct OrbitCamera {
     pub pitch: f32,
     /// Vertical field of view, radians.
     pub fov_y: f32,
+    /// From world coordinates into the camera's frame (a rotation).
+    pub turn: Mat3,
 }
 
 const MAX_PITCH: f32 = 89.0 * std::f32::consts::PI / 180.0;
@@ -43,14 +48,41 @@ impl OrbitCamera {
             yaw: 0.0,
             pitch: 5f32.to_radians(),
             fov_y,
+            turn: Mat3::IDENTITY,
         }
+    }
+
+    /// [`OrbitCamera::fit`] in a frame that `turn` takes world coordinates into: `min..max`
+    /// is the box of the scene's points turned by it (see `Scene::bounds_in`).
+    ///
+    /// ```
+    /// use glam::{Mat3, Vec3};
+    /// use iep_viewer::camera::OrbitCamera;
+    /// // A world with Y up (SMPL's): its Y is the camera's Z.
+    /// let turn = Mat3::from_cols(Vec3::X, -Vec3::Z, Vec3::Y).transpose();
+    /// let camera = OrbitCamera::fit_turned(turn, Vec3::splat(-1.0), Vec3::splat(1.0), 1.0);
+    /// assert!((camera.up() - Vec3::Y).length() < 1e-6);
+    /// assert!(camera.eye().z > 0.0); // the front view looks along −Z: from +Z
+    /// ```
+    pub fn fit_turned(turn: Mat3, min: Vec3, max: Vec3, aspect: f32) -> Self {
+        let camera = OrbitCamera::fit(min, max, aspect);
+        OrbitCamera {
+            target: turn.transpose() * camera.target,
+            turn,
+            ..camera
+        }
+    }
+
+    /// The world's up as the camera sees it.
+    pub fn up(&self) -> Vec3 {
+        self.turn.transpose() * Vec3::Z
     }
 
     /// The eye position.
     pub fn eye(&self) -> Vec3 {
         let (sy, cy) = self.yaw.sin_cos();
         let (sp, cp) = self.pitch.sin_cos();
-        self.target + self.distance * Vec3::new(sy * cp, -cy * cp, sp)
+        self.target + self.turn.transpose() * (self.distance * Vec3::new(sy * cp, -cy * cp, sp))
     }
 
     /// Turns by a drag of `dx`, `dy` pixels.
@@ -67,7 +99,7 @@ impl OrbitCamera {
     /// Moves the target by a drag of `dx`, `dy` pixels in a view `height` pixels tall.
     pub fn pan(&mut self, dx: f32, dy: f32, height: f32) {
         let forward = (self.target - self.eye()).normalize();
-        let right = forward.cross(Vec3::Z).normalize_or(Vec3::X);
+        let right = forward.cross(self.up()).normalize_or(Vec3::X);
         let up = right.cross(forward);
         let per_pixel = 2.0 * self.distance * (self.fov_y / 2.0).tan() / height.max(1.0);
         self.target += (-dx * right + dy * up) * per_pixel;
@@ -110,7 +142,7 @@ impl OrbitCamera {
         let far = self.distance * 10.0;
         let projection =
             glam::camera::rh::proj::directx::perspective(self.fov_y, aspect.max(1e-3), near, far);
-        projection * glam::camera::rh::view::look_at_mat4(self.eye(), self.target, Vec3::Z)
+        projection * glam::camera::rh::view::look_at_mat4(self.eye(), self.target, self.up())
     }
 }
 

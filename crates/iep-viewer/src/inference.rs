@@ -8,8 +8,8 @@ use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use iep_geom::Mesh;
 use iep_geom::glam::DMat3;
+use iep_geom::{Axes, Mesh};
 use iep_infer::{
     Codes, Device, InferError, Metadata, Method, Model, ModelSource, Pipeline, Route, Settings,
 };
@@ -18,8 +18,9 @@ use crate::scene::Controls;
 
 /// A pipeline onto `shape` for the viewer: the window chooses the route of each request
 /// (with [`Method::route`]), and the model is the one loaded, if any (the pipeline never
-/// loads one itself, so its device setting is unused).
-pub fn pipeline(shape: Arc<Mesh>, model: Option<Arc<Model>>, refine: bool) -> Pipeline {
+/// loads one itself, so its device setting is unused); `axes` are the meshes' up and front
+/// where the user gave them (`--up`, `--front`), detected where not.
+pub fn pipeline(shape: Arc<Mesh>, model: Option<Arc<Model>>, refine: bool, axes: Axes) -> Pipeline {
     Pipeline::new(
         shape,
         Settings {
@@ -27,6 +28,7 @@ pub fn pipeline(shape: Arc<Mesh>, model: Option<Arc<Model>>, refine: bool) -> Pi
             refine,
             model: model.map_or(ModelSource::None, ModelSource::Loaded),
             device: Device::Cpu,
+            axes,
         },
     )
 }
@@ -43,7 +45,7 @@ pub fn pipeline(shape: Arc<Mesh>, model: Option<Arc<Model>>, refine: bool) -> Pi
 /// use iep_viewer::inference::{pipeline, result_for};
 /// use iep_viewer::scene::Controls;
 /// let sphere = Arc::new(iep_geom::primitives::icosphere(1));
-/// let mut onto = pipeline(sphere.clone(), None, true);
+/// let mut onto = pipeline(sphere.clone(), None, true, Default::default());
 /// let same = result_for(&mut onto, &sphere, Route::Geometric, &Controls::reset(0)).unwrap();
 /// assert!(same.positions().iter().zip(sphere.positions()).all(|(a, b)| a.distance(*b) < 1e-4));
 /// assert!(result_for(&mut onto, &sphere, Route::Model, &Controls::reset(0)).is_err());
@@ -164,13 +166,14 @@ pub struct Worker {
 }
 
 impl Worker {
-    /// Starts the worker; `notify` is called after every reply (the window asks for a repaint).
-    pub fn spawn(device: Device, notify: impl Fn() + Send + 'static) -> Worker {
+    /// Starts the worker, its pipelines reading the meshes' frames by `axes`; `notify` is
+    /// called after every reply (the window asks for a repaint).
+    pub fn spawn(device: Device, axes: Axes, notify: impl Fn() + Send + 'static) -> Worker {
         let (jobs, inbox) = mpsc::channel::<Job>();
         let (outbox, replies) = mpsc::channel();
         let thread = std::thread::Builder::new()
             .name("iep inference".into())
-            .spawn(move || run(device, inbox, outbox, notify))
+            .spawn(move || run(device, axes, inbox, outbox, notify))
             .expect("spawning the inference thread");
         Worker {
             jobs: Some(jobs),
@@ -263,7 +266,7 @@ impl Pair {
     }
 }
 
-fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl Fn()) {
+fn run(device: Device, axes: Axes, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl Fn()) {
     let mut model: Option<Arc<Model>> = None;
     let mut pair: Option<Pair> = None;
     while let Ok(first) = inbox.recv() {
@@ -300,7 +303,7 @@ fn run(device: Device, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl
                 generation,
                 frame: 0,
                 pose,
-                pipeline: pipeline(shape, model.clone(), true),
+                pipeline: pipeline(shape, model.clone(), true, axes),
                 rotations: None,
             });
         }

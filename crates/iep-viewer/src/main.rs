@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use iep_geom::Sequence;
+use iep_geom::{Axes, Axis, Sequence};
 use iep_infer::{Device, Method, Model, Route, bundled};
 use iep_viewer::app::{Options, ViewerApp};
 use iep_viewer::camera::OrbitCamera;
@@ -49,6 +49,13 @@ struct Cli {
     /// Where inference runs: cpu, cuda, cuda:N or best.
     #[arg(long, default_value = "best")]
     device: Device,
+    /// The meshes' up (+x, -x, +y, -y, +z, -z), for the model and the camera; by default each
+    /// mesh's is detected from its body.
+    #[arg(long, allow_hyphen_values = true)]
+    up: Option<Axis>,
+    /// The way the meshes' bodies face, as --up; detected by default.
+    #[arg(long, allow_hyphen_values = true)]
+    front: Option<Axis>,
     /// Render one frame of the three views offscreen into this PNG and exit; with --motion,
     /// every frame of the motion into this GIF.
     #[arg(long, value_name = "PNG|GIF")]
@@ -79,6 +86,16 @@ struct Cli {
     #[arg(long, value_name = "SECONDS", value_parser = parse_seconds,
           conflicts_with_all = ["screenshot", "window_screenshot"])]
     soak: Option<Duration>,
+}
+
+impl Cli {
+    /// The meshes' axes as the options give them.
+    fn axes(&self) -> Axes {
+        Axes {
+            up: self.up,
+            front: self.front,
+        }
+    }
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -172,6 +189,7 @@ fn main() -> Result<()> {
         method: cli.method,
         refine: !cli.no_refine,
         device: cli.device,
+        axes: cli.axes(),
         window_screenshot: cli.window_screenshot,
         soak: cli.soak,
     };
@@ -241,7 +259,7 @@ fn screenshot(
     }
     let has_model = model.is_some();
     // b's factorisations are shared by every frame.
-    let mut pipeline = pipeline(shape.mesh.clone(), model, !cli.no_refine);
+    let mut pipeline = pipeline(shape.mesh.clone(), model, !cli.no_refine, cli.axes());
     let controls = Controls {
         blend: cli.blend,
         ..Controls::reset(0)
@@ -271,12 +289,15 @@ fn screenshot(
     }
     let (w, h) = cli.view_size;
     let mut offscreen = Offscreen::new(w, h).context("setting up offscreen rendering")?;
+    // One camera for every frame, standing in b's frame, framing all of them.
+    let aspect = w as f32 / h as f32;
+    let turn = scenes[0].camera(cli.axes(), aspect).turn;
     let (min, max) = scenes
         .iter()
-        .map(Scene::bounds)
+        .map(|s| s.bounds_in(turn))
         .reduce(|(lo, hi), (a, b)| (lo.min(a), hi.max(b)))
         .expect("a motion has at least one frame");
-    let camera = OrbitCamera::fit(min, max, w as f32 / h as f32);
+    let camera = OrbitCamera::fit_turned(turn, min, max, aspect);
     let images = scenes
         .iter()
         .map(|scene| {

@@ -307,7 +307,7 @@ impl Renderer {
         let (width, height) = target.size();
         let eye = camera.eye();
         let forward = (camera.target - eye).normalize();
-        let right = forward.cross(Vec3::Z).normalize_or(Vec3::X);
+        let right = forward.cross(camera.up()).normalize_or(Vec3::X);
         let up = right.cross(forward);
         let light = -forward + 0.6 * up - 0.4 * right; // a headlight from the upper left
         let values = Uniforms {

@@ -8,6 +8,7 @@ use iep_geom::{Connectivity, GeodesicGraph, Mesh, Sequence};
 use iep_geom::{GeomError, Method, Route};
 use iep_infer::{PoseCode, PosePca};
 
+use crate::camera::OrbitCamera;
 use crate::colormap::{self, Legend};
 use crate::role::Role;
 
@@ -192,10 +193,28 @@ impl Scene {
 
     /// The bounding box of every mesh shown, each placed where it is.
     pub fn bounds(&self) -> (glam::Vec3, glam::Vec3) {
+        self.bounds_in(glam::Mat3::IDENTITY)
+    }
+
+    /// The camera that frames every mesh shown, standing in the shape source's frame (given
+    /// by `axes`, detected where not; the world's own axes where it cannot be read).
+    pub fn camera(&self, axes: iep_geom::Axes, aspect: f32) -> OrbitCamera {
+        let turn = axes
+            .frame_of(&self.shape.mesh)
+            .map_or(glam::Mat3::IDENTITY, |f| f.rotation().as_mat3());
+        let (min, max) = self.bounds_in(turn);
+        OrbitCamera::fit_turned(turn, min, max, aspect)
+    }
+
+    /// The bounding box of every mesh shown, turned by `turn` (the camera's frame).
+    pub fn bounds_in(&self, turn: glam::Mat3) -> (glam::Vec3, glam::Vec3) {
         Role::ALL
             .iter()
             .filter_map(|r| self.mesh(*r))
-            .map(|m| m.bounding_box())
+            .map(|m| {
+                let turned: Vec<glam::Vec3> = m.positions().iter().map(|p| turn * *p).collect();
+                iep_geom::bounding_box(&turned)
+            })
             .fold(
                 (
                     glam::Vec3::splat(f32::INFINITY),

@@ -8,6 +8,7 @@ use std::process::Command;
 use std::sync::Arc;
 
 use common::{assert_lit_mesh, asset, changed_fraction, coverage, model, view};
+use iep_geom::Axes;
 use iep_infer::{Device, Method, Model, Route};
 use iep_viewer::camera::OrbitCamera;
 use iep_viewer::inference::{pipeline, result_for};
@@ -33,7 +34,12 @@ fn scene() -> Scene {
 fn three_lit_views_and_the_pose_slider_moves_only_the_result() {
     let mut scene = scene();
     let model = Arc::new(Model::load(model(), Device::Cpu).unwrap());
-    let mut raw = pipeline(scene.shape.mesh.clone(), Some(model.clone()), false);
+    let mut raw = pipeline(
+        scene.shape.mesh.clone(),
+        Some(model.clone()),
+        false,
+        Default::default(),
+    );
     let codes = raw.codes(&scene.pose.mesh).unwrap();
     let pca = &model.metadata().pose_pca;
     let mut offscreen = Offscreen::new(W, H).unwrap();
@@ -89,7 +95,7 @@ fn overlap(a: &[bool], b: &[bool]) -> f64 {
 fn the_geometric_method_shows_b_in_the_pose_of_a_without_a_model() {
     let mut scene = scene();
     assert_eq!(scene.route(Method::Auto).unwrap(), Route::Geometric);
-    let mut onto_b = pipeline(scene.shape.mesh.clone(), None, true);
+    let mut onto_b = pipeline(scene.shape.mesh.clone(), None, true, Default::default());
     let pose = scene.pose.mesh.clone();
     let mut blend = move |blend: f32| {
         let controls = Controls {
@@ -139,7 +145,14 @@ fn the_geometric_method_shows_b_in_the_pose_of_a_without_a_model() {
 fn refining_the_models_result_restores_the_body_of_b() {
     let scene = scene();
     let model = Arc::new(Model::load(model(), Device::Cpu).unwrap());
-    let onto_b = |refine| pipeline(scene.shape.mesh.clone(), Some(model.clone()), refine);
+    let onto_b = |refine| {
+        pipeline(
+            scene.shape.mesh.clone(),
+            Some(model.clone()),
+            refine,
+            Default::default(),
+        )
+    };
     let codes = onto_b(false).codes(&scene.pose.mesh).unwrap();
     let raw = onto_b(false).decode(&codes.pose).unwrap();
     let refined = onto_b(true).decode(&codes.pose).unwrap();
@@ -193,6 +206,46 @@ fn a_mesh_of_the_same_vertex_count_and_other_faces_is_drawn_with_its_own_faces()
         changed_fraction(&view(&sphere_image, 0), &view(&b, 0)) > 0.05,
         "the two meshes must look different for this test to mean anything"
     );
+}
+
+#[test]
+fn a_y_up_pair_is_seen_standing_as_a_z_up_one_is() {
+    // The bundled pair turned into SMPL's frame (y up, facing +z): the camera reads b's
+    // frame, so the views show what they show for the pair in ours.
+    let ours = scene();
+    let to_smpl = |loaded: &Loaded| {
+        let p = loaded
+            .mesh
+            .positions()
+            .iter()
+            .map(|p| glam::Vec3::new(p.x, p.z, -p.y))
+            .collect();
+        Loaded {
+            mesh: Arc::new(loaded.mesh.with_positions(p).unwrap()),
+            path: loaded.path.clone(),
+        }
+    };
+    let smpl = Scene {
+        pose: to_smpl(&ours.pose),
+        shape: to_smpl(&ours.shape),
+        result: None,
+    };
+    let aspect = W as f32 / H as f32;
+    let mut offscreen = Offscreen::new(W, H).unwrap();
+    let mut render = |scene: &Scene, camera: &OrbitCamera| {
+        offscreen.set_scene(scene, PerRole::default());
+        offscreen.render(camera, false).unwrap()
+    };
+    let standing = render(&ours, &ours.camera(Axes::default(), aspect));
+    let read = render(&smpl, &smpl.camera(Axes::default(), aspect));
+    for v in 0..2 {
+        let differ = changed_fraction(&view(&standing, v), &view(&read, v));
+        assert!(differ < 0.002, "view {v}: {differ:.4} of the pixels differ");
+    }
+    // Seen in the file's own axes instead (as before frames were read), it lies on its back.
+    let (min, max) = smpl.bounds();
+    let lying = render(&smpl, &OrbitCamera::fit(min, max, aspect));
+    assert!(changed_fraction(&view(&standing, 1), &view(&lying, 1)) > 0.05);
 }
 
 #[test]

@@ -35,6 +35,7 @@ fn viewer(pose: &Path, shape: &Path, model: Option<PathBuf>) -> Harness<'static,
         method: Method::Auto,
         refine: true,
         device: Device::Cpu,
+        axes: Default::default(),
         window_screenshot: None,
         soak: None,
     };

@@ -37,6 +37,7 @@ struct Work {
     route: Route,
     controls: Controls,
     refine: bool,
+    axes: Axes,
     model: Option<(PathBuf, Device)>,
     cached: HashMap<usize, Arc<Mesh>>,
     out: PathBuf,
@@ -51,7 +52,7 @@ impl Work {
             // Without a model, the model's route says there is none.
             _ => None,
         };
-        let mut pipeline = pipeline(self.shape.clone(), model, self.refine);
+        let mut pipeline = pipeline(self.shape.clone(), model, self.refine, self.axes);
         let jobs: Vec<iep_infer::Job> = self
             .sequence
             .names()
@@ -100,6 +101,7 @@ impl ViewerApp {
             route: self.transfer.route,
             controls: self.transfer.controls.clone(),
             refine: self.transfer.refine,
+            axes: self.transfer.axes,
             model,
             cached: motion.cache.clone(),
             out: PathBuf::from(self.files.motion_export_path.trim()),

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use eframe::egui;
 use eframe::egui_wgpu::RenderState;
-use iep_geom::Mesh;
+use iep_geom::{Axes, Mesh};
 use iep_infer::{Codes, Device, Metadata, Method, Route};
 
 use crate::camera::OrbitCamera;
@@ -66,6 +66,8 @@ pub struct Options {
     pub refine: bool,
     /// Where inference runs.
     pub device: Device,
+    /// The meshes' up and front where known (`--up`, `--front`); detected where not.
+    pub axes: Axes,
     /// Save a screenshot of the whole window here once the result is shown, then close.
     pub window_screenshot: Option<PathBuf>,
     /// Move the blend slider every frame for this long once the result is shown, report the
@@ -126,7 +128,7 @@ impl ViewerApp {
             shape,
             result: None,
         };
-        let (min, max) = scene.bounds();
+        let camera = scene.camera(options.axes, VIEW_ASPECT);
         let renderer = Renderer::new(&state.device);
         let views = Views::new(&state.device, &renderer, 320, 480);
         let textures = {
@@ -140,7 +142,7 @@ impl ViewerApp {
             })
         };
         let ctx = cc.egui_ctx.clone();
-        let worker = Worker::spawn(options.device, move || ctx.request_repaint());
+        let worker = Worker::spawn(options.device, options.axes, move || ctx.request_repaint());
         let ctx = cc.egui_ctx.clone();
         let colourer = Colourer::spawn(move || ctx.request_repaint());
         let model = match options.model {
@@ -154,8 +156,8 @@ impl ViewerApp {
         };
         let mut app = ViewerApp {
             scene,
-            view: ViewState::new(OrbitCamera::fit(min, max, VIEW_ASPECT)),
-            transfer: TransferState::new(options.method, options.refine, model),
+            view: ViewState::new(camera),
+            transfer: TransferState::new(options.method, options.refine, options.axes, model),
             files: FileState::default(),
             status: Status::default(),
             motion: None,
@@ -309,9 +311,8 @@ impl ViewerApp {
     }
 
     pub(super) fn fit(&mut self) {
-        let (min, max) = self.scene.bounds();
         let (w, h) = self.gpu.views.size();
-        self.view.camera = OrbitCamera::fit(min, max, w as f32 / h as f32);
+        self.view.camera = self.scene.camera(self.transfer.axes, w as f32 / h as f32);
         self.view.redraw = true;
     }
 }

@@ -72,6 +72,9 @@ pub(super) struct TransferState {
     pub(super) preferred: Method,
     /// Refine the model's results by the geometric transfer onto b.
     pub(super) refine: bool,
+    /// The meshes' up and front where given, detected where not (the model's frames and the
+    /// camera's).
+    pub(super) axes: Axes,
     pub(super) model: ModelState,
     pub(super) codes: Option<Codes>,
     pub(super) controls: Controls,
@@ -80,11 +83,17 @@ pub(super) struct TransferState {
 }
 
 impl TransferState {
-    pub(super) fn new(preferred: Method, refine: bool, model: ModelState) -> TransferState {
+    pub(super) fn new(
+        preferred: Method,
+        refine: bool,
+        axes: Axes,
+        model: ModelState,
+    ) -> TransferState {
         TransferState {
             route: Route::Model,
             preferred,
             refine,
+            axes,
             model,
             codes: None,
             controls: Controls::reset(0),

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
-use iep_geom::Mesh;
+use iep_geom::{Axes, Axis, Mesh};
 use iep_infer::{Device, Method, ModelSource, Pipeline, Settings};
 
 #[derive(Parser)]
@@ -27,6 +27,13 @@ pub(crate) struct ModelArgs {
     /// cpu, cuda, cuda:N or best.
     #[arg(long, default_value = "best")]
     device: Device,
+    /// The meshes' up (+x, -x, +y, -y, +z, -z) for the model; by default each mesh's is
+    /// detected from its body (docs/USAGE.md, "Frames").
+    #[arg(long, allow_hyphen_values = true)]
+    up: Option<Axis>,
+    /// The way the meshes' bodies face, as --up; detected by default.
+    #[arg(long, allow_hyphen_values = true)]
+    front: Option<Axis>,
 }
 
 impl ModelArgs {
@@ -36,14 +43,18 @@ impl ModelArgs {
             .model
             .clone()
             .map_or(ModelSource::Bundled, ModelSource::File);
-        let device = self.device;
+        let axes = Axes {
+            up: self.up,
+            front: self.front,
+        };
         Pipeline::new(
             shape,
             Settings {
                 method,
                 refine,
                 model,
-                device,
+                device: self.device,
+                axes,
             },
         )
     }

@@ -1,0 +1,36 @@
+//! Body frames: the rotation that brings a mesh or point set into the models' canonical frame.
+
+use iep_geom::{Axes, Axis};
+use numpy::ndarray::Array2;
+use numpy::{PyArray2, ToPyArray};
+use pyo3::prelude::*;
+
+use crate::convert::*;
+
+/// frame_rotation(P, F=None, up=None, front=None) -> float64[3,3]: the rotation that turns
+/// the mesh (P, F) or, with F None, the point set P into the canonical frame (z up, facing
+/// −y), by the one policy `iep` and the viewer follow: `up` and `front` ("+x" … "-z") where
+/// given, detected from the body's surface where not (a point set: the canonical axes where
+/// not given). Row vectors: `P @ R.T` is P in the canonical frame.
+#[pyfunction]
+#[pyo3(signature = (p, f = None, up = None, front = None))]
+pub(crate) fn frame_rotation<'py>(
+    py: Python<'py>,
+    p: Positions<'py>,
+    f: Option<Faces<'py>>,
+    up: Option<&str>,
+    front: Option<&str>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let axis = |a: Option<&str>| a.map(str::parse::<Axis>).transpose().map_err(to_py_err);
+    let axes = Axes {
+        up: axis(up)?,
+        front: axis(front)?,
+    };
+    let frame = match f {
+        Some(f) => axes.frame_of(&mesh(&p, &f)?),
+        None => axes.frame_of_points(),
+    }
+    .map_err(to_py_err)?;
+    let r = frame.rotation().transpose().to_cols_array_2d();
+    Ok(Array2::from_shape_fn((3, 3), |(i, j)| r[i][j]).to_pyarray(py))
+}
