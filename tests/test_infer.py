@@ -127,14 +127,19 @@ def test_iep_refines_the_models_result_by_default(
 ) -> None:
     """Without --no-refine the model's result is refined: the correspondence transfer of the
     raw result onto the shape source with the refinement's options, for shapes of either
-    topology."""
+    topology (with --no-register; by default the refined result is then registered onto the
+    pose source and refined again, which keeps the shape source's edges too)."""
     model = fixtures / "model.pt"
     pose_path = REPO / "assets" / "a.obj"
     pose, _ = iep_geom.load_mesh(pose_path)
     for shape_path in [small_shape, REPO / "assets" / "b.obj"]:
         out = tmp_path / f"refined_{shape_path.stem}.obj"
         args = ["transfer", "--method", "model", "--model", str(model), "--device", "cpu"]
-        run = iep(*args, "--pose", str(pose_path), "--shape", str(shape_path), "--out", str(out))
+        files = ["--pose", str(pose_path), "--shape", str(shape_path)]
+        run = iep(*args, "--no-register", *files, "--out", str(out))
+        assert run.returncode == 0, run.stderr
+        registered_out = tmp_path / f"registered_{shape_path.stem}.obj"
+        run = iep(*args, *files, "--out", str(registered_out))
         assert run.returncode == 0, run.stderr
         shape, faces = iep_geom.load_mesh(shape_path)
         raw = python_transfer(model, pose, shape)
@@ -147,9 +152,12 @@ def test_iep_refines_the_models_result_by_default(
         )
         got, _ = iep_geom.load_mesh(out)
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-4)
-        # Refining restores the shape source's edges.
+        # Refining restores the shape source's edges, registered or not.
         edge = iep_geom.edge_length_error
         assert edge(got, shape, faces) < edge(raw, shape, faces)
+        registered, _ = iep_geom.load_mesh(registered_out)
+        assert np.abs(registered - got).max() > 1e-3
+        assert edge(registered, shape, faces) < edge(raw, shape, faces)
 
 
 def test_iep_transfer_over_a_folder_interpolate_and_swap(
@@ -179,6 +187,7 @@ def test_iep_transfer_over_a_folder_interpolate_and_swap(
         "transfer",
         "--model",
         model,
+        "--no-register",
         "--pose",
         str(poses / "a.obj"),
         "--shape",
@@ -190,8 +199,8 @@ def test_iep_transfer_over_a_folder_interpolate_and_swap(
     refined, _ = iep_geom.load_mesh(tmp_path / "refined.obj")
     raw, _ = iep_geom.load_mesh(tmp_path / "many" / "a.obj")
 
-    # interpolate refines as transfer does (its first step is a's code), or keeps the raw
-    # network with --no-refine.
+    # interpolate refines as transfer does (its first step is a's code; an in-between code has
+    # no pose source to register onto), or keeps the raw network with --no-refine.
     for flags, expected in [([], refined), (["--no-refine"], raw)]:
         walk = tmp_path / ("walk" + "".join(flags))
         run = iep(
@@ -578,6 +587,7 @@ def test_python_transfer_is_the_pipeline_iep_transfer_runs(
         (a, b, [], {}),
         (a, small_shape, ["--model", model], {"model": model}),
         (a, small_shape, ["--model", model, "--no-refine"], {"model": model, "refine": False}),
+        (a, small_shape, ["--model", model, "--no-register"], {"model": model, "register": False}),
         (points, small_shape, ["--model", model], {"model": model}),
         (a, b, ["--model", model, "--method", "model"], {"model": model, "method": "model"}),
         (a_smpl, shape_smpl, ["--model", model], {"model": model}),

@@ -21,6 +21,7 @@ __all__ = [
     "PathTrees",
     "REFINE_ITERATIONS",
     "REFINE_POSITION_WEIGHT",
+    "Registration",
     "all_pairs_geodesics",
     "correspondence_transfer",
     "cotan_laplacian",
@@ -178,3 +179,18 @@ class Arap:
     def rotations(self, x: ArrayLike) -> _F64: ...
     def solve(self, rotations: ArrayLike, targets: ArrayLike) -> _F32: ...
     def deform(self, initial: ArrayLike, targets: ArrayLike, iterations: int = 1) -> _F32: ...
+
+@final
+class Registration:
+    def __new__(
+        cls,
+        s: ArrayLike,
+        f: ArrayLike,
+        rounds: int | None = None,
+        iterations: int | None = None,
+        weights: list[float] | None = None,
+        min_normal_cos: float | None = None,
+        outlier: float | None = None,
+        reverse: bool | None = None,
+    ) -> Registration: ...
+    def fit(self, x: ArrayLike, p: ArrayLike, fp: ArrayLike | None = None) -> _F32: ...

@@ -485,3 +485,30 @@ def test_frame_rotation_reads_a_body_in_smpls_frame_and_takes_given_axes() -> No
         iep_geom.frame_rotation(v, f, up="up")
     with pytest.raises(ValueError, match="parallel"):
         iep_geom.frame_rotation(v, f, up="+x", front="-x")
+
+
+def test_registration_fits_onto_a_mesh_or_points_and_refuses_bad_options() -> None:
+    # A flat strip fitted onto the same strip folded up by 45° at its middle rises with it.
+    n = 9
+    xs, ys = np.meshgrid(np.linspace(0, 2, n), np.linspace(0, 0.25, 2), indexing="ij")
+    flat = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], axis=1).astype(np.float32)
+    faces = np.array(
+        [
+            [2 * i + a, 2 * i + b, 2 * i + c]
+            for i in range(n - 1)
+            for a, b, c in ((0, 2, 1), (1, 2, 3))
+        ]
+    )
+    folded = flat.copy()
+    beyond = flat[:, 0] > 1
+    folded[beyond, 2] = (flat[beyond, 0] - 1) / np.sqrt(2)
+    folded[beyond, 0] = 1 + (flat[beyond, 0] - 1) / np.sqrt(2)
+    registration = iep_geom.Registration(flat, faces, weights=[0.1])
+    for onto in [(folded, faces), (folded, None)]:
+        fitted = registration.fit(flat, *onto)
+        rise = fitted[-1, 2] - fitted[0, 2]
+        assert abs(rise - 1 / np.sqrt(2)) < 0.15, rise
+    with pytest.raises(ValueError, match="rounds"):
+        iep_geom.Registration(flat, faces, rounds=0)
+    with pytest.raises(ValueError, match="vertices"):
+        registration.fit(flat[:-1], folded, faces)

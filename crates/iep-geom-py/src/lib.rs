@@ -15,6 +15,7 @@ mod convert;
 mod frame;
 mod functions;
 mod geodesic;
+mod register;
 mod trees;
 
 use iep_geom::TransferOptions;
@@ -44,6 +45,7 @@ fn iep_geom_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<geodesic::PyGeodesicGraph>()?;
     m.add_class::<trees::PyPathTrees>()?;
     m.add_class::<arap::PyArap>()?;
+    m.add_class::<register::PyRegistration>()?;
     m.add_function(wrap_pyfunction!(arap::correspondence_transfer, m)?)?;
     m.add_function(wrap_pyfunction!(arap::route, m)?)?;
     m.add_function(wrap_pyfunction!(frame::frame_rotation, m)?)?;

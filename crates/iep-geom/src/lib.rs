@@ -32,8 +32,10 @@ pub mod method;
 pub mod metrics;
 pub mod primitives;
 pub mod ranking;
+pub mod register;
 pub mod sequence;
 pub mod smoothing;
+pub mod surface;
 pub mod topology;
 
 pub use arap::{Arap, Constraints, ShapeTransfer, TransferOptions, correspondence_transfer};
@@ -52,10 +54,12 @@ pub use metrics::{
     geodesic_distortion_per_vertex, pmd,
 };
 pub use ranking::{DEFAULT_SEEDS, distortion_ranking, distortion_ranking_pair, top_n};
+pub use register::{RegisterOptions, Registration};
 pub use sequence::Sequence;
 pub use smoothing::{
     DEFAULT_LAMBDA, GROUP_ITERATIONS, SmoothedCopy, laplacian_group, smooth, smooth_many,
 };
+pub use surface::Surface;
 pub use topology::Topology;
 
 pub use glam;

@@ -5,8 +5,11 @@
 
 use std::sync::Arc;
 
-use iep_geom::glam::DMat3;
-use iep_geom::{Axes, Frame, Mesh, Method, Route, ShapeTransfer, TransferOptions};
+use iep_geom::glam::{DMat3, Vec3};
+use iep_geom::{
+    Axes, Frame, Mesh, Method, RegisterOptions, Registration, Route, ShapeTransfer, Surface,
+    TransferOptions,
+};
 
 use crate::assets::bundled;
 use crate::error::{InferError, Result};
@@ -21,6 +24,10 @@ pub struct Settings {
     /// Whether the model's results are refined onto the shape source
     /// ([`TransferOptions::REFINE`]: its own edges, the result's pose).
     pub refine: bool,
+    /// Whether a refined result of [`Pipeline::transfer`] is then registered onto the pose
+    /// source's surface ([`Registration`], b as the rest shape) and refined again. A raw
+    /// result (`refine` off) is never registered.
+    pub register: bool,
     /// Where the model comes from.
     pub model: ModelSource,
     /// Where the model runs when the pipeline loads it.
@@ -32,12 +39,13 @@ pub struct Settings {
 }
 
 impl Default for Settings {
-    /// What the command line does without options: auto, refined, the bundled model on the
-    /// best device.
+    /// What the command line does without options: auto, refined and registered, the bundled
+    /// model on the best device, frames detected.
     fn default() -> Settings {
         Settings {
             method: Method::Auto,
             refine: true,
+            register: true,
             model: ModelSource::Bundled,
             device: Device::best_available(),
             axes: Axes::default(),
@@ -77,6 +85,7 @@ pub struct Pipeline {
     model: Option<Arc<Model>>,
     geometric: Option<ShapeTransfer>,
     refiner: Option<ShapeTransfer>,
+    registration: Option<Registration>,
     /// The shape source's frame and the shape source turned into the canonical frame.
     canonical: Option<(Frame, Arc<Mesh>)>,
 }
@@ -91,6 +100,7 @@ impl Pipeline {
             model: None,
             geometric: None,
             refiner: None,
+            registration: None,
             canonical: None,
         };
         pipeline.set_model(model);
@@ -165,7 +175,8 @@ impl Pipeline {
     }
 
     /// `pose` put on the shape source by the route the method chooses: the geometric transfer,
-    /// or the model's result, refined unless the settings say otherwise.
+    /// or the model's result, refined and registered onto the pose source unless the settings
+    /// say otherwise.
     pub fn transfer(&mut self, pose: &PoseSource) -> Result<Mesh> {
         match (self.route(pose)?, pose) {
             (Route::Geometric, PoseSource::Mesh(mesh)) => self
@@ -175,14 +186,17 @@ impl Pipeline {
             (Route::Geometric, PoseSource::Points(_)) => unreachable!("routed by shared faces"),
             (Route::Model, PoseSource::Mesh(mesh)) => {
                 let model = self.needed_model()?;
-                let pose = self.canonical_pose(mesh)?;
+                let (_, canonical_pose) = self.canonical_pose(mesh)?;
                 let (frame, shape) = self.canonical()?;
-                let raw = model.transfer(&pose, &shape)?;
-                self.finish(self.back(frame, &raw)?)
+                let raw = model.transfer(&canonical_pose, &shape)?;
+                let result = self.finish(self.back(frame, &raw)?)?;
+                self.register(result, || Ok(Surface::of_mesh(&canonical_pose)))
             }
-            (Route::Model, PoseSource::Points(_)) => {
+            (Route::Model, PoseSource::Points(points)) => {
                 let code = self.encode(pose)?;
-                self.decode(&code)
+                let result = self.decode(&code)?;
+                let turned = self.points_frame()?.to_canonical(points);
+                self.register(result, || Ok(Surface::of_points(&turned)))
             }
         }
     }
@@ -191,14 +205,9 @@ impl Pipeline {
     pub fn encode(&mut self, pose: &PoseSource) -> Result<PoseCode> {
         let model = self.needed_model()?;
         match pose {
-            PoseSource::Mesh(mesh) => model.encode_pose(&self.canonical_pose(mesh)?),
+            PoseSource::Mesh(mesh) => model.encode_pose(&self.canonical_pose(mesh)?.1),
             PoseSource::Points(points) => {
-                let frame = self
-                    .settings
-                    .axes
-                    .frame_of_points()
-                    .map_err(InferError::Geom)?;
-                model.encode_points(&frame.to_canonical(points))
+                model.encode_points(&self.points_frame()?.to_canonical(points))
             }
         }
     }
@@ -207,7 +216,7 @@ impl Pipeline {
     /// agree.
     pub fn codes(&mut self, pose: &Mesh) -> Result<Codes> {
         let model = self.needed_model()?;
-        let pose = self.canonical_pose(pose)?;
+        let (_, pose) = self.canonical_pose(pose)?;
         let (_, shape) = self.canonical()?;
         let mut codes = model.encode_poses(&[&pose, &shape])?;
         let shape = codes.pop().expect("two codes");
@@ -271,14 +280,50 @@ impl Pipeline {
         Ok(self.canonical.clone().expect("just made"))
     }
 
-    /// A pose source mesh in the canonical frame (its own frame given or detected).
-    fn canonical_pose(&self, pose: &Mesh) -> Result<Mesh> {
+    /// A pose source mesh's frame (given or detected), and the mesh in the canonical frame.
+    fn canonical_pose(&self, pose: &Mesh) -> Result<(Frame, Mesh)> {
         let frame = self
             .settings
             .axes
             .frame_of(pose)
             .map_err(InferError::Geom)?;
-        Ok(pose.with_positions(frame.to_canonical(pose.positions()))?)
+        Ok((
+            frame,
+            pose.with_positions(frame.to_canonical(pose.positions()))?,
+        ))
+    }
+
+    /// A pose source point set's frame: as the axes give it.
+    fn points_frame(&self) -> Result<Frame> {
+        self.settings
+            .axes
+            .frame_of_points()
+            .map_err(InferError::Geom)
+    }
+
+    /// A refined result registered onto the pose source's surface (made by `surface`, in the
+    /// canonical frame) and refined again, as the settings say. The fit runs in the canonical
+    /// frame (so that it turns with its inputs); the registration is factored for the shape
+    /// source the first time.
+    fn register(
+        &mut self,
+        result: Mesh,
+        surface: impl FnOnce() -> Result<Surface>,
+    ) -> Result<Mesh> {
+        if !(self.settings.refine && self.settings.register) {
+            return Ok(result);
+        }
+        if self.registration.is_none() {
+            let registration = Registration::new(&self.shape, RegisterOptions::default())
+                .map_err(InferError::Transfer)?;
+            self.registration = Some(registration);
+        }
+        let (frame, _) = self.canonical()?;
+        let registration = self.registration.as_ref().expect("just made");
+        let fitted: Vec<Vec3> = registration
+            .fit(&frame.to_canonical(result.positions()), &surface()?)
+            .map_err(InferError::Transfer)?;
+        self.finish(self.shape.with_positions(frame.from_canonical(&fitted))?)
     }
 
     /// A result in the canonical frame turned back into the shape source's.

@@ -2,76 +2,18 @@
 //! result where it is, one of the shape source moves the result with it, and meshes in SMPL's
 //! frame (y up, facing +z) get the result they get in ours.
 
+mod common;
+
 use std::sync::Arc;
 
-use iep_geom::glam::{DMat3, DQuat, DVec3, Vec3};
-use iep_geom::{Axes, Axis, Frame, Mesh, Method};
-use iep_infer::{Device, ModelSource, Pipeline, PoseSource, Settings};
+use common::{max_distance, mesh, moved, turns};
+use iep_geom::glam::Vec3;
+use iep_geom::{Axes, Axis, Frame};
+use iep_infer::{Pipeline, PoseSource};
 
-const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-
-fn mesh(name: &str) -> Mesh {
-    iep_geom::load_mesh(format!("{ROOT}/assets/{name}")).unwrap()
-}
-
-/// The model's route, refined, on `shape`, with `axes`.
-fn pipeline(shape: Mesh, axes: Axes) -> Pipeline {
-    Pipeline::new(
-        shape,
-        Settings {
-            method: Method::Model,
-            refine: true,
-            model: ModelSource::File(format!("{ROOT}/assets/model.pt").into()),
-            device: Device::Cpu,
-            axes,
-        },
-    )
-}
-
-fn moved(mesh: &Mesh, m: DMat3, t: Vec3) -> Mesh {
-    let p = mesh
-        .positions()
-        .iter()
-        .map(|p| (m * p.as_dvec3()).as_vec3() + t)
-        .collect();
-    mesh.with_positions(p).unwrap()
-}
-
-fn max_distance(a: &Mesh, b: &Mesh) -> f32 {
-    a.positions()
-        .iter()
-        .zip(b.positions())
-        .map(|(p, q)| p.distance(*q))
-        .fold(0.0, f32::max)
-}
-
-/// Two random turns whose turned bodies' frames both are far from every axis (so that
-/// neither snaps to one): between such inputs the pipeline must be exactly equivariant.
-fn turns(body: &Mesh) -> [DMat3; 2] {
-    let far = |v: DVec3| {
-        Axis::ALL
-            .iter()
-            .all(|a| a.vector().dot(v) < 35f64.to_radians().cos())
-    };
-    // A fixed scatter of turns (deterministic, so a failure repeats).
-    let picked: Vec<DMat3> = (0..200)
-        .map(|i| {
-            let i = f64::from(i);
-            let q = DQuat::from_xyzw(
-                (1.1 * i).sin(),
-                (2.3 * i).cos(),
-                (0.7 * i + 1.0).sin(),
-                (1.9 * i).cos(),
-            );
-            DMat3::from_quat(q.normalize())
-        })
-        .filter(|&r| {
-            let frame = Frame::detect(&moved(body, r, Vec3::ZERO)).unwrap();
-            far(frame.up()) && far(frame.front())
-        })
-        .take(2)
-        .collect();
-    [picked[0], picked[1]]
+/// The model's route, refined, not registered (its frames alone), on `shape`, with `axes`.
+fn pipeline(shape: iep_geom::Mesh, axes: Axes) -> Pipeline {
+    common::pipeline(shape, axes, false)
 }
 
 /// Float noise of a model run and a refinement (the model is not bit-for-bit equivariant under

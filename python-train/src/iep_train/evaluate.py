@@ -69,20 +69,24 @@ BASELINES: dict[str, tuple[Transfer, dict]] = {
 }
 
 
+def refine(result: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """A model's result refined onto the shape source: the correspondence transfer with the
+    result as the pose source and the shape source as the shape (the result has the shape
+    source's faces), with iep_geom's refinement options (as ``iep`` and the viewer)."""
+    return iep_geom.correspondence_transfer(
+        np.ascontiguousarray(result, dtype=np.float32),
+        shape,
+        faces,
+        iterations=iep_geom.REFINE_ITERATIONS,
+        position_weight=iep_geom.REFINE_POSITION_WEIGHT,
+    )
+
+
 def refined(transfer: Transfer) -> Transfer:
-    """``transfer`` with its result refined: the correspondence transfer with the result as the
-    pose source and the shape source as the shape (the result has the shape source's faces),
-    with iep_geom's refinement options (as ``iep`` and the viewer)."""
+    """``transfer`` with its result refined (:func:`refine`)."""
 
     def run(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
-        raw = np.ascontiguousarray(transfer(pose, shape, faces), dtype=np.float32)
-        return iep_geom.correspondence_transfer(
-            raw,
-            shape,
-            faces,
-            iterations=iep_geom.REFINE_ITERATIONS,
-            position_weight=iep_geom.REFINE_POSITION_WEIGHT,
-        )
+        return refine(transfer(pose, shape, faces), shape, faces)
 
     return run
 

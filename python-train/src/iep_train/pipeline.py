@@ -17,7 +17,8 @@ from pathlib import Path
 import iep_geom
 import numpy as np
 
-from iep_train.evaluate import Transfer, load_model, refined
+from iep_train.evaluate import load_model
+from iep_train.evaluate import refine as refine_onto
 
 #: A mesh: float32 vertices [n, 3] and int64 faces [m, 3].
 Mesh = tuple[np.ndarray, np.ndarray]
@@ -70,29 +71,6 @@ def read_shape(shape: ShapeSource) -> Mesh:
     return _mesh(*(shape if isinstance(shape, tuple) else iep_geom.load_mesh(shape)))
 
 
-def in_frames(
-    transfer: Transfer,
-    pose_faces: np.ndarray | None,
-    up: str | None = None,
-    front: str | None = None,
-) -> Transfer:
-    """``transfer`` (a model's) run on both inputs turned into the canonical frame and its
-    result turned back into the shape source's: each frame by ``iep_geom.frame_rotation``,
-    the one policy (``up`` and ``front`` where given, detected where not)."""
-
-    def run(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
-        into_pose = iep_geom.frame_rotation(pose, pose_faces, up, front)
-        into_shape = iep_geom.frame_rotation(shape, faces, up, front)
-        turned = transfer(
-            (pose @ into_pose.T).astype(np.float32),
-            (shape @ into_shape.T).astype(np.float32),
-            faces,
-        )
-        return (turned @ into_shape).astype(np.float32)
-
-    return run
-
-
 def transfer(
     pose: PoseSource,
     shape: ShapeSource,
@@ -100,22 +78,36 @@ def transfer(
     method: str = "auto",
     model: str | PathLike | None = None,
     refine: bool = True,
+    register: bool = True,
     up: str | None = None,
     front: str | None = None,
 ) -> Mesh:
     """The shape source in the pose of the pose source, with the shape source's faces, as
     ``iep transfer`` makes it with the same options (``--method``, ``--model``,
-    ``--no-refine``, ``--up``, ``--front``): ``method`` is ``"geometric"``, ``"model"`` or
-    ``"auto"``; ``model`` (default: the bundled one) is loaded only where the route needs it;
-    ``up`` and ``front`` ("+x" … "-z") are the meshes' axes where known, detected where not.
-    ValueError for the geometric method on meshes that do not share faces."""
+    ``--no-refine``, ``--no-register``, ``--up``, ``--front``): ``method`` is
+    ``"geometric"``, ``"model"`` or ``"auto"``; ``model`` (default: the bundled one) is loaded
+    only where the route needs it; the model's result is refined onto the shape source, then
+    registered onto the pose source's surface and refined again (``register``; never for a raw
+    result); ``up`` and ``front`` ("+x" … "-z") are the meshes' axes where known, detected
+    where not. ValueError for the geometric method on meshes that do not share faces."""
     source = read_pose(pose)
     p, fp = source if isinstance(source, tuple) else (source, None)
     s, fs = read_shape(shape)
     if iep_geom.route(method, p, fp, s, fs) == "geometric":
         return iep_geom.correspondence_transfer(p, s, fs), fs
     raw, _ = load_model(Path(model) if model is not None else bundled_model())
-    run = in_frames(raw, fp, up, front)
-    if refine:
-        run = refined(run)
-    return run(p, s, fs), fs
+    # The model reads both in its frame; the result is turned back into the shape source's.
+    into_pose = iep_geom.frame_rotation(p, fp, up, front)
+    into_shape = iep_geom.frame_rotation(s, fs, up, front)
+    pose_turned = (p @ into_pose.T).astype(np.float32)
+    turned = raw(pose_turned, (s @ into_shape.T).astype(np.float32), fs)
+    result = (turned @ into_shape).astype(np.float32)
+    if not refine:
+        return result, fs
+    result = refine_onto(result, s, fs)
+    if register:
+        # Fitted in the model's frame, as iep does (so that the fit turns with its inputs).
+        canonical = (result @ into_shape.T).astype(np.float32)
+        fitted = iep_geom.Registration(s, fs).fit(canonical, pose_turned, fp)
+        result = refine_onto((fitted @ into_shape).astype(np.float32), s, fs)
+    return result, fs

@@ -38,7 +38,13 @@ pub(crate) struct ModelArgs {
 
 impl ModelArgs {
     /// The pipeline onto `shape` with these and the other options.
-    pub(crate) fn pipeline(&self, shape: Mesh, method: Method, refine: bool) -> Pipeline {
+    pub(crate) fn pipeline(
+        &self,
+        shape: Mesh,
+        method: Method,
+        refine: bool,
+        register: bool,
+    ) -> Pipeline {
         let model = self
             .model
             .clone()
@@ -52,6 +58,7 @@ impl ModelArgs {
             Settings {
                 method,
                 refine,
+                register,
                 model,
                 device: self.device,
                 axes,
@@ -74,12 +81,17 @@ pub(crate) struct HowArgs {
     /// the shape source (its own edges, the result's pose).
     #[arg(long)]
     no_refine: bool,
+    /// Keep the refined result: by default it is then registered onto the pose source's
+    /// surface (b as the rest shape) and refined again (docs/USAGE.md, "Registration").
+    #[arg(long)]
+    no_register: bool,
 }
 
 impl HowArgs {
     /// The pipeline onto `shape` these options ask for.
     pub(crate) fn pipeline(&self, shape: Mesh) -> Pipeline {
-        self.model.pipeline(shape, self.method, !self.no_refine)
+        self.model
+            .pipeline(shape, self.method, !self.no_refine, !self.no_register)
     }
 }
 
@@ -179,8 +191,10 @@ pub(crate) struct ModelOnly {
 }
 
 impl ModelOnly {
-    /// The pipeline onto `shape` with the model.
+    /// The pipeline onto `shape` with the model (decoding in-between codes: no pose source
+    /// to register onto).
     pub(crate) fn pipeline(&self, shape: Mesh) -> Pipeline {
-        self.model.pipeline(shape, Method::Model, !self.no_refine)
+        self.model
+            .pipeline(shape, Method::Model, !self.no_refine, false)
     }
 }
