@@ -7,9 +7,9 @@
 //!   from the feet to the head. The head and feet are found intrinsically: the five geodesic
 //!   farthest points of the surface are the head, the hands and the feet, and the head is the
 //!   one nearest the other four along the surface, the feet the two farthest;
-//! - **front**: the direction of least horizontal variance of the torso (the vertices far along
-//!   the surface from every extremity: the torso is wider than it is deep), signed the way the
-//!   toes point from the rest of each foot;
+//! - **front**: the mean of two directions: the torso's least horizontal variance (the
+//!   vertices far along the surface from every extremity: the torso is wider than it is deep),
+//!   signed the way the toes point, and the way the toes point from the rest of each foot;
 //! - up is then **snapped** to the coordinate axis nearest it when within [`SNAP_DEGREES`],
 //!   and the front, where up is an axis, to the nearest of the four axes perpendicular to it,
 //!   since files almost always keep the body along their axes: a body that leans in its file
@@ -442,8 +442,9 @@ impl<'m> Body<'m> {
         if axis.dot(head) < 0.0 { -axis } else { axis }
     }
 
-    /// The way the body faces, perpendicular to `up`: the torso's least horizontal variance,
-    /// signed by the toes.
+    /// The way the body faces, perpendicular to `up` (not normalised): the mean of the torso's
+    /// direction of least horizontal variance, signed by the toes, and the toes' mean
+    /// direction.
     fn facing(&self, up: DVec3) -> DVec3 {
         let torso_limit = TORSO * self.length as f32;
         let torso = |v: usize| self.area[v] > 0.0 && self.to_extremities[v] >= torso_limit;
@@ -466,7 +467,10 @@ impl<'m> Body<'m> {
                 (toe - up * up.dot(toe)).normalize_or_zero()
             })
             .sum();
-        if depth.dot(toes) < 0.0 { -depth } else { depth }
+        let signed = if depth.dot(toes) < 0.0 { -depth } else { depth };
+        // The torso alone is thrown by one-sided poses, the toes alone by turned feet; their
+        // mean read the synthetic bodies' named poses all right (docs/EVALUATION.md).
+        signed + toes / 2.0
     }
 }
 

@@ -91,6 +91,18 @@ def refined(transfer: Transfer) -> Transfer:
     return run
 
 
+def without_correspondence(
+    pose: tuple[np.ndarray, np.ndarray], shape: tuple[np.ndarray, np.ndarray], seed: int = 0
+) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray]:
+    """For a pair that shares faces: the shape source with its vertices in a random order (so
+    that no correspondence is left and the model must be used), and the geometric transfer's
+    answer for the pair in that same order, the reference to measure a result against."""
+    answer = iep_geom.correspondence_transfer(pose[0], *shape)
+    order = np.random.default_rng(seed).permutation(len(shape[0]))
+    shuffled = (np.ascontiguousarray(shape[0][order]), np.argsort(order)[shape[1]])
+    return shuffled, answer[order]
+
+
 def shuffled_half(transfer: Transfer, seed: int) -> Transfer:
     """``transfer`` given a random half of the pose source's vertices in a random order."""
     rng = np.random.default_rng(seed)
