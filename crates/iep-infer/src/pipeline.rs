@@ -186,7 +186,7 @@ impl Pipeline {
             (Route::Geometric, PoseSource::Points(_)) => unreachable!("routed by shared faces"),
             (Route::Model, PoseSource::Mesh(mesh)) => {
                 let model = self.needed_model()?;
-                let (_, canonical_pose) = self.canonical_pose(mesh)?;
+                let canonical_pose = self.canonical_pose(mesh)?;
                 let (frame, shape) = self.canonical()?;
                 let raw = model.transfer(&canonical_pose, &shape)?;
                 let result = self.finish(self.back(frame, &raw)?)?;
@@ -205,7 +205,7 @@ impl Pipeline {
     pub fn encode(&mut self, pose: &PoseSource) -> Result<PoseCode> {
         let model = self.needed_model()?;
         match pose {
-            PoseSource::Mesh(mesh) => model.encode_pose(&self.canonical_pose(mesh)?.1),
+            PoseSource::Mesh(mesh) => model.encode_pose(&self.canonical_pose(mesh)?),
             PoseSource::Points(points) => {
                 model.encode_points(&self.points_frame()?.to_canonical(points))
             }
@@ -216,7 +216,7 @@ impl Pipeline {
     /// agree.
     pub fn codes(&mut self, pose: &Mesh) -> Result<Codes> {
         let model = self.needed_model()?;
-        let (_, pose) = self.canonical_pose(pose)?;
+        let pose = self.canonical_pose(pose)?;
         let (_, shape) = self.canonical()?;
         let mut codes = model.encode_poses(&[&pose, &shape])?;
         let shape = codes.pop().expect("two codes");
@@ -280,17 +280,14 @@ impl Pipeline {
         Ok(self.canonical.clone().expect("just made"))
     }
 
-    /// A pose source mesh's frame (given or detected), and the mesh in the canonical frame.
-    fn canonical_pose(&self, pose: &Mesh) -> Result<(Frame, Mesh)> {
+    /// A pose source mesh in the canonical frame (its own frame given or detected).
+    fn canonical_pose(&self, pose: &Mesh) -> Result<Mesh> {
         let frame = self
             .settings
             .axes
             .frame_of(pose)
             .map_err(InferError::Geom)?;
-        Ok((
-            frame,
-            pose.with_positions(frame.to_canonical(pose.positions()))?,
-        ))
+        Ok(pose.with_positions(frame.to_canonical(pose.positions()))?)
     }
 
     /// A pose source point set's frame: as the axes give it.
