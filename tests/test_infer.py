@@ -400,6 +400,12 @@ def test_iep_explains_bad_meshes_and_outputs(fixtures: Path, tmp_path: Path) -> 
         str(tmp_path / "c.obj"),
     )
     assert run.returncode != 0 and "pose source" in run.stderr and "line 2" in run.stderr
+    pair = ["--pose", str(REPO / "assets" / "a.obj"), "--shape", str(REPO / "assets" / "b.obj")]
+    run = iep("transfer", *pair, "--up", "+x", "--front", "-x", "--out", str(tmp_path / "d.obj"))
+    assert run.returncode != 0 and "--up and --front" in run.stderr, run.stderr
+    assert "perpendicular" in run.stderr and not (tmp_path / "d.obj").exists()
+    run = iep("transfer", *pair, "--up", "up", "--out", str(tmp_path / "d.obj"))
+    assert run.returncode != 0 and "not an axis" in run.stderr, run.stderr
     blocked = tmp_path / "file"
     blocked.write_text("a file where a folder should be")
     run = iep(

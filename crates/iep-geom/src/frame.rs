@@ -156,6 +156,25 @@ impl Axes {
         Frame::detect_with(mesh, self.up, self.front)
     }
 
+    /// An error where both axes are given and lie on one line (no frame has them), so that a
+    /// front end can refuse them before any work.
+    ///
+    /// ```
+    /// use iep_geom::frame::{Axes, Axis};
+    /// assert!(Axes { up: Some(Axis::PosX), front: Some(Axis::NegX) }.check().is_err());
+    /// assert!(Axes { up: Some(Axis::PosX), front: None }.check().is_ok());
+    /// ```
+    pub fn check(&self) -> Result<()> {
+        if let (Some(up), Some(front)) = (self.up, self.front) {
+            Frame::from_axes(up, front).map_err(|_| {
+                GeomError::InvalidArgument(format!(
+                    "up {up} and front {front} lie on one line: the front must be perpendicular to up"
+                ))
+            })?;
+        }
+        Ok(())
+    }
+
     /// The frame of a point set: as given, the canonical frame's axes where not.
     pub fn frame_of_points(&self) -> Result<Frame> {
         Frame::from_axes(

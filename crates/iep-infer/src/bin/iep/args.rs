@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
 use clap::{Parser, Subcommand};
 use iep_geom::{Axes, Axis, Mesh};
 use iep_infer::{Device, Method, ModelSource, Pipeline, Settings};
@@ -44,7 +45,7 @@ impl ModelArgs {
         method: Method,
         refine: bool,
         register: bool,
-    ) -> Pipeline {
+    ) -> anyhow::Result<Pipeline> {
         let model = self
             .model
             .clone()
@@ -53,7 +54,8 @@ impl ModelArgs {
             up: self.up,
             front: self.front,
         };
-        Pipeline::new(
+        axes.check().context("--up and --front")?;
+        Ok(Pipeline::new(
             shape,
             Settings {
                 method,
@@ -63,7 +65,7 @@ impl ModelArgs {
                 device: self.device,
                 axes,
             },
-        )
+        ))
     }
 }
 
@@ -89,7 +91,7 @@ pub(crate) struct HowArgs {
 
 impl HowArgs {
     /// The pipeline onto `shape` these options ask for.
-    pub(crate) fn pipeline(&self, shape: Mesh) -> Pipeline {
+    pub(crate) fn pipeline(&self, shape: Mesh) -> anyhow::Result<Pipeline> {
         self.model
             .pipeline(shape, self.method, !self.no_refine, !self.no_register)
     }
@@ -193,7 +195,7 @@ pub(crate) struct ModelOnly {
 impl ModelOnly {
     /// The pipeline onto `shape` with the model (decoding in-between codes: no pose source
     /// to register onto).
-    pub(crate) fn pipeline(&self, shape: Mesh) -> Pipeline {
+    pub(crate) fn pipeline(&self, shape: Mesh) -> anyhow::Result<Pipeline> {
         self.model
             .pipeline(shape, Method::Model, !self.no_refine, false)
     }

@@ -122,7 +122,7 @@ fn transfer(
     out: &Path,
     skip_existing: bool,
 ) -> Result<()> {
-    let mut pipeline = how.pipeline(read(shape_path, "shape source")?);
+    let mut pipeline = how.pipeline(read(shape_path, "shape source")?)?;
     if !pose.is_dir() {
         let source = read_pose(pose, "pose source")?;
         let result = pipeline
@@ -216,7 +216,7 @@ fn retarget(
     skip_existing: bool,
 ) -> Result<()> {
     let motion = iep_geom::Sequence::open(motion).context("reading the motion")?;
-    let mut pipeline = how.pipeline(read(shape_path, "shape source")?);
+    let mut pipeline = how.pipeline(read(shape_path, "shape source")?)?;
     let jobs: Vec<Job> = motion
         .names()
         .iter()
@@ -251,7 +251,7 @@ fn interpolate(
         bail!("--steps must be at least 2 (both ends), got {steps}");
     }
     let shape = read(shape, "shape source")?;
-    let mut pipeline = how.pipeline(shape);
+    let mut pipeline = how.pipeline(shape)?;
     let a = pipeline.encode(&read_pose(from, "first pose source")?)?;
     let b = pipeline.encode(&read_pose(to, "last pose source")?)?;
     let bar = progress(steps);
@@ -275,7 +275,7 @@ fn swap(how: &HowArgs, a_path: &Path, b_path: &Path, out: &Path) -> Result<()> {
             .into_owned()
     };
     let (sa, sb) = (stem(a_path), stem(b_path));
-    let mut onto_a = how.pipeline(a.clone());
+    let mut onto_a = how.pipeline(a.clone())?;
     let a_in_b = onto_a.transfer(&PoseSource::from(b.clone()))?;
     let b_in_a = onto_a.onto(b).transfer(&PoseSource::from(a))?;
     write(&out.join(format!("{sa}_in_pose_of_{sb}.obj")), &a_in_b)?;
