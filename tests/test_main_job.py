@@ -74,6 +74,8 @@ def test_the_viewer_opens_two_hands_with_the_hands_model(tmp_path: Path, env: di
     for method in ("model", "geometric"):
         png = tmp_path / f"{method}.png"
         args = [str(hands / "a.obj"), str(hands / "b.obj"), "--model", str(hands / "model.pt")]
+        # The frame detector reads human bodies; hands are given theirs (docs/USAGE.md).
+        args += ["--up", "+z", "--front", "-y"]
         args += ["--method", method, "--screenshot", str(png), "--view-size", "200x300"]
         run = run_viewer(args, env)
         assert run.returncode == 0, run.stderr[-3000:]
