@@ -141,17 +141,6 @@ impl Pipeline {
         self.settings.refine = refine;
     }
 
-    /// The inputs' axes from now on (the shape source's frame is read again).
-    pub fn set_axes(&mut self, axes: Axes) {
-        self.settings.axes = axes;
-        self.canonical = None;
-    }
-
-    /// The shape source's frame: given by the settings' axes, detected where not.
-    pub fn shape_frame(&mut self) -> Result<Frame> {
-        Ok(self.canonical()?.0)
-    }
-
     /// The route `pose` takes (see [`Method::route`], the one policy).
     pub fn route(&self, pose: &PoseSource) -> Result<Route> {
         self.settings
