@@ -9,7 +9,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
 
-say() { printf '\033[1msetup:\033[0m %s\n' "$*"; }
+say() { printf '\033[1msetup:\033[0m %s  (at %d s)\n' "$*" "$SECONDS"; }
 
 # --- Debian packages -------------------------------------------------------------------------
 # Compilers for torch-sys's C++ shim; Mesa's software Vulkan driver, Xvfb (with xauth, which

@@ -4,12 +4,14 @@
 # the binding's type stubs, and pytest over python-train and the end-to-end tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Each step's heading says when it started (seconds since this script did): a run's profile.
+step() { printf '\n\033[1m== %s\033[0m  (at %d s)\n' "$*" "$SECONDS"; }
+
+step "set-up"
 scripts/setup.sh
 # Mesa's software Vulkan driver wants a private runtime folder (the window tests make their own).
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 chmod 700 "$XDG_RUNTIME_DIR"
-
-step() { printf '\n\033[1m== %s\033[0m\n' "$*"; }
 
 step "cargo fmt --check"
 cargo fmt --all --check
@@ -33,4 +35,5 @@ step "the intrinsic loss: path trees against the incidence matrix (one repeat)"
 step "the binding's type stubs against the built module (stubtest)"
 .venv/bin/python -m mypy.stubtest iep_geom --allowlist crates/iep-geom-py/stubtest-allowlist.txt
 step "pytest"
-.venv/bin/python -m pytest python-train tests
+.venv/bin/python -m pytest python-train tests --durations=15
+step "done"
