@@ -46,6 +46,7 @@ __all__ = [
     "smoothing_group",
     "top_n",
     "uniform_laplacian",
+    "unit_factor",
     "validate",
 ]
 
@@ -120,6 +121,7 @@ def frame_rotation(
     up: str | None = None,
     front: str | None = None,
 ) -> _F64: ...
+def unit_factor(p: ArrayLike, reference: float) -> float: ...
 def correspondence_transfer(
     p: ArrayLike,
     s: ArrayLike,

@@ -1,4 +1,5 @@
-//! Body frames: the rotation that brings a mesh or point set into the models' canonical frame.
+//! Body frames and units: the rotation that brings a mesh or point set into the models'
+//! canonical frame, and the power of ten that brings it into a model's units.
 
 use iep_geom::{Axes, Axis};
 use numpy::ndarray::Array2;
@@ -33,4 +34,14 @@ pub(crate) fn frame_rotation<'py>(
     .map_err(to_py_err)?;
     let r = frame.rotation().transpose().to_cols_array_2d();
     Ok(Array2::from_shape_fn((3, 3), |(i, j)| r[i][j]).to_pyarray(py))
+}
+
+/// unit_factor(P, reference) -> float: the power of ten by which the points P (in the
+/// canonical frame) are multiplied to be in the units of a model whose normalisation scale is
+/// `reference` (its training bodies' half largest extent): 1 in its units, 0.1 for decimetres,
+/// 0.01 for centimetres; the units are kept within a factor of √10 of `reference`. The rule
+/// `iep` and the viewer follow.
+#[pyfunction]
+pub(crate) fn unit_factor(p: Positions<'_>, reference: f64) -> PyResult<f64> {
+    Ok(iep_geom::unit_factor(&positions(&p, "P")?, reference))
 }

@@ -37,6 +37,7 @@ pub mod sequence;
 pub mod smoothing;
 pub mod surface;
 pub mod topology;
+pub mod units;
 
 pub use arap::{Arap, Constraints, ShapeTransfer, TransferOptions, correspondence_transfer};
 pub use error::{GeomError, MeshProblem, Result};
@@ -61,6 +62,7 @@ pub use smoothing::{
 };
 pub use surface::Surface;
 pub use topology::Topology;
+pub use units::unit_factor;
 
 pub use glam;
 pub use sprs;

@@ -1,14 +1,14 @@
 //! One transfer pipeline for every front end (the `iep` command line, the viewer): which
-//! method puts a pose on a body, the frames the model reads its inputs in, the refinement of
-//! the model's results, and the shape source's factorisations, computed the first time they
-//! are needed and kept for every pose put on it.
+//! method puts a pose on a body, the frames and units the model reads its inputs in, the
+//! refinement of the model's results, and the shape source's factorisations, computed the
+//! first time they are needed and kept for every pose put on it.
 
 use std::sync::Arc;
 
 use iep_geom::glam::{DMat3, Vec3};
 use iep_geom::{
     Axes, Frame, Mesh, Method, RegisterOptions, Registration, Route, ShapeTransfer, Surface,
-    TransferOptions,
+    TransferOptions, unit_factor,
 };
 
 use crate::assets::bundled;
@@ -33,8 +33,8 @@ pub struct Settings {
     /// Where the model runs when the pipeline loads it.
     pub device: Device,
     /// The inputs' up and front where known; the model reads both inputs turned into its
-    /// canonical frame (detected where not given, [`Axes`]) and the result is turned back into
-    /// the shape source's.
+    /// canonical frame (detected where not given, [`Axes`]) and scaled into its units (a power
+    /// of ten, [`unit_factor`]), and the result is put back into the shape source's.
     pub axes: Axes,
 }
 
@@ -85,9 +85,37 @@ pub struct Pipeline {
     model: Option<Arc<Model>>,
     geometric: Option<ShapeTransfer>,
     refiner: Option<ShapeTransfer>,
+    /// The registration onto the shape source as the model reads it.
     registration: Option<Registration>,
-    /// The shape source's frame and the shape source turned into the canonical frame.
-    canonical: Option<(Frame, Arc<Mesh>)>,
+    /// How the shape source is put into the model's frame, and the shape source put there.
+    canonical: Option<(Placement, Arc<Mesh>)>,
+}
+
+/// How a mesh is put where the model reads it: turned into the canonical frame, then scaled
+/// into the model's units.
+#[derive(Debug, Clone, Copy)]
+struct Placement {
+    frame: Frame,
+    factor: f32,
+}
+
+impl Placement {
+    /// The placement of `points` (their own frame: `frame`) for `model`.
+    fn new(frame: Frame, points: &[Vec3], model: &Model) -> Placement {
+        let reference = model.metadata().normalisation.scale;
+        let factor = unit_factor(&frame.to_canonical(points), reference) as f32;
+        Placement { frame, factor }
+    }
+
+    fn to_model(self, points: &[Vec3]) -> Vec<Vec3> {
+        let turned = self.frame.to_canonical(points);
+        turned.into_iter().map(|p| p * self.factor).collect()
+    }
+
+    fn back_from_model(self, points: &[Vec3]) -> Vec<Vec3> {
+        let scaled: Vec<Vec3> = points.iter().map(|&p| p / self.factor).collect();
+        self.frame.from_canonical(&scaled)
+    }
 }
 
 impl Pipeline {
@@ -127,13 +155,16 @@ impl Pipeline {
         &self.settings
     }
 
-    /// The model from now on (the shape source's factorisations are kept).
+    /// The model from now on (the shape source's factorisations are kept, but for those in
+    /// the model's units).
     pub fn set_model(&mut self, model: ModelSource) {
         self.model = match &model {
             ModelSource::Loaded(model) => Some(model.clone()),
             _ => None,
         };
         self.settings.model = model;
+        self.canonical = None;
+        self.registration = None;
     }
 
     /// Whether the model's results are refined from now on.
@@ -175,17 +206,18 @@ impl Pipeline {
             (Route::Geometric, PoseSource::Points(_)) => unreachable!("routed by shared faces"),
             (Route::Model, PoseSource::Mesh(mesh)) => {
                 let model = self.needed_model()?;
-                let canonical_pose = self.canonical_pose(mesh)?;
-                let (frame, shape) = self.canonical()?;
+                let canonical_pose = self.canonical_pose(mesh, &model)?;
+                let (placement, shape) = self.canonical(&model)?;
                 let raw = model.transfer(&canonical_pose, &shape)?;
-                let result = self.finish(self.back(frame, &raw)?)?;
-                self.register(result, || Ok(Surface::of_mesh(&canonical_pose)))
+                let result = self.finish(self.back(placement, &raw)?)?;
+                self.register(&model, result, || Ok(Surface::of_mesh(&canonical_pose)))
             }
             (Route::Model, PoseSource::Points(points)) => {
+                let model = self.needed_model()?;
                 let code = self.encode(pose)?;
                 let result = self.decode(&code)?;
-                let turned = self.points_frame()?.to_canonical(points);
-                self.register(result, || Ok(Surface::of_points(&turned)))
+                let placed = self.points_placement(points, &model)?.to_model(points);
+                self.register(&model, result, || Ok(Surface::of_points(&placed)))
             }
         }
     }
@@ -194,9 +226,9 @@ impl Pipeline {
     pub fn encode(&mut self, pose: &PoseSource) -> Result<PoseCode> {
         let model = self.needed_model()?;
         match pose {
-            PoseSource::Mesh(mesh) => model.encode_pose(&self.canonical_pose(mesh)?),
+            PoseSource::Mesh(mesh) => model.encode_pose(&self.canonical_pose(mesh, &model)?),
             PoseSource::Points(points) => {
-                model.encode_points(&self.points_frame()?.to_canonical(points))
+                model.encode_points(&self.points_placement(points, &model)?.to_model(points))
             }
         }
     }
@@ -205,8 +237,8 @@ impl Pipeline {
     /// agree.
     pub fn codes(&mut self, pose: &Mesh) -> Result<Codes> {
         let model = self.needed_model()?;
-        let pose = self.canonical_pose(pose)?;
-        let (_, shape) = self.canonical()?;
+        let pose = self.canonical_pose(pose, &model)?;
+        let (_, shape) = self.canonical(&model)?;
         let mut codes = model.encode_poses(&[&pose, &shape])?;
         let shape = codes.pop().expect("two codes");
         let pose = codes.pop().expect("two codes");
@@ -217,9 +249,9 @@ impl Pipeline {
     /// otherwise.
     pub fn decode(&mut self, code: &PoseCode) -> Result<Mesh> {
         let model = self.needed_model()?;
-        let (frame, shape) = self.canonical()?;
+        let (placement, shape) = self.canonical(&model)?;
         let raw = model.decode(code, &shape)?;
-        self.finish(self.back(frame, &raw)?)
+        self.finish(self.back(placement, &raw)?)
     }
 
     /// The geometric transfer's per-vertex rotations of `pose` (which must share the shape
@@ -253,70 +285,80 @@ impl Pipeline {
         })
     }
 
-    /// The shape source's frame and the shape source in the canonical frame, the first time.
-    fn canonical(&mut self) -> Result<(Frame, Arc<Mesh>)> {
+    /// How the shape source is put where `model` reads it, and the shape source put there,
+    /// the first time.
+    fn canonical(&mut self, model: &Model) -> Result<(Placement, Arc<Mesh>)> {
         if self.canonical.is_none() {
             let frame = self
                 .settings
                 .axes
                 .frame_of(&self.shape)
                 .map_err(InferError::Geom)?;
-            let turned = self
+            let placement = Placement::new(frame, self.shape.positions(), model);
+            let placed = self
                 .shape
-                .with_positions(frame.to_canonical(self.shape.positions()))?;
-            self.canonical = Some((frame, Arc::new(turned)));
+                .with_positions(placement.to_model(self.shape.positions()))?;
+            self.canonical = Some((placement, Arc::new(placed)));
         }
         Ok(self.canonical.clone().expect("just made"))
     }
 
-    /// A pose source mesh in the canonical frame (its own frame given or detected).
-    fn canonical_pose(&self, pose: &Mesh) -> Result<Mesh> {
+    /// A pose source mesh where `model` reads it (its own frame given or detected).
+    fn canonical_pose(&self, pose: &Mesh, model: &Model) -> Result<Mesh> {
         let frame = self
             .settings
             .axes
             .frame_of(pose)
             .map_err(InferError::Geom)?;
-        Ok(pose.with_positions(frame.to_canonical(pose.positions()))?)
+        let placement = Placement::new(frame, pose.positions(), model);
+        Ok(pose.with_positions(placement.to_model(pose.positions()))?)
     }
 
-    /// A pose source point set's frame: as the axes give it.
-    fn points_frame(&self) -> Result<Frame> {
-        self.settings
+    /// How a pose source point set is put where `model` reads it: in the frame the axes give.
+    fn points_placement(&self, points: &[Vec3], model: &Model) -> Result<Placement> {
+        let frame = self
+            .settings
             .axes
             .frame_of_points()
-            .map_err(InferError::Geom)
+            .map_err(InferError::Geom)?;
+        Ok(Placement::new(frame, points, model))
     }
 
-    /// A refined result registered onto the pose source's surface (made by `surface`, in the
-    /// canonical frame) and refined again, as the settings say. The fit runs in the canonical
-    /// frame (so that it turns with its inputs); the registration is factored for the shape
-    /// source the first time.
+    /// A refined result registered onto the pose source's surface (made by `surface`, where
+    /// `model` reads it) and refined again, as the settings say. The fit runs where the model
+    /// reads the shape source (so that it turns and scales with its inputs); the registration
+    /// is factored for the shape source placed there the first time.
     fn register(
         &mut self,
+        model: &Model,
         result: Mesh,
         surface: impl FnOnce() -> Result<Surface>,
     ) -> Result<Mesh> {
         if !(self.settings.refine && self.settings.register) {
             return Ok(result);
         }
+        let (placement, placed) = self.canonical(model)?;
         if self.registration.is_none() {
-            let registration = Registration::new(&self.shape, RegisterOptions::default())
+            let registration = Registration::new(&placed, RegisterOptions::default())
                 .map_err(InferError::Transfer)?;
             self.registration = Some(registration);
         }
-        let (frame, _) = self.canonical()?;
         let registration = self.registration.as_ref().expect("just made");
         let fitted: Vec<Vec3> = registration
-            .fit(&frame.to_canonical(result.positions()), &surface()?)
+            .fit(&placement.to_model(result.positions()), &surface()?)
             .map_err(InferError::Transfer)?;
-        self.finish(self.shape.with_positions(frame.from_canonical(&fitted))?)
+        self.finish(
+            self.shape
+                .with_positions(placement.back_from_model(&fitted))?,
+        )
     }
 
-    /// A result in the canonical frame turned back into the shape source's.
-    fn back(&self, frame: Frame, result: &Mesh) -> Result<Mesh> {
+    /// A result where the model reads the shape source put back into the shape source's frame
+    /// and units.
+    fn back(&self, placement: Placement, result: &Mesh) -> Result<Mesh> {
         Ok(self
             .shape
-            .with_positions(frame.from_canonical(result.positions()))?)
+            .with_positions(placement.back_from_model(result.positions()))?)
     }
 
     /// A model's result, refined when the settings say so.

@@ -1,13 +1,14 @@
-//! The pipeline's frames with the bundled model: a rigid motion of the pose source leaves the
-//! result where it is, one of the shape source moves the result with it, and meshes in SMPL's
-//! frame (y up, facing +z) get the result they get in ours.
+//! The pipeline's frames and units with the bundled model: a rigid motion of the pose source
+//! leaves the result where it is, one of the shape source moves the result with it, meshes in
+//! SMPL's frame (y up, facing +z) get the result they get in ours, and meshes in other units
+//! the result they get in metres.
 
 mod common;
 
 use std::sync::Arc;
 
 use common::{max_distance, mesh, moved, turns};
-use iep_geom::glam::Vec3;
+use iep_geom::glam::{DMat3, DVec3, Vec3};
 use iep_geom::{Axes, Axis, Frame};
 use iep_infer::{Pipeline, PoseSource};
 
@@ -94,4 +95,27 @@ fn given_axes_are_used_as_they_are() {
         .transfer(&PoseSource::from(moved(&a, smpl, Vec3::ZERO)))
         .unwrap();
     assert!(max_distance(&obeyed, &moved(&ours, smpl, Vec3::ZERO)) > 0.05);
+}
+
+#[test]
+fn meshes_in_other_units_get_the_result_in_theirs() {
+    // b in decimetres (MakeHuman's export) gets the result b gets in metres, in decimetres,
+    // registration included (it runs in the model's units); a in millimetres gives a's pose.
+    let (a, b) = (mesh("a.obj"), mesh("b.obj"));
+    let scaled =
+        |m: &iep_geom::Mesh, by: f64| moved(m, DMat3::from_diagonal(DVec3::splat(by)), Vec3::ZERO);
+    let pose = PoseSource::from(a.clone());
+    let ours = common::pipeline(b.clone(), Axes::default(), true)
+        .transfer(&pose)
+        .unwrap();
+    let decimetres = common::pipeline(scaled(&b, 10.0), Axes::default(), true)
+        .transfer(&pose)
+        .unwrap();
+    let d = max_distance(&decimetres, &scaled(&ours, 10.0));
+    assert!(d < 10.0 * TOLERANCE, "{d} dm");
+    let from_millimetres = common::pipeline(b, Axes::default(), true)
+        .transfer(&PoseSource::from(scaled(&a, 1000.0)))
+        .unwrap();
+    let d = max_distance(&from_millimetres, &ours);
+    assert!(d < TOLERANCE, "{d}");
 }
