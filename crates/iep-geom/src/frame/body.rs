@@ -104,8 +104,15 @@ impl<'m> Body<'m> {
     }
 
     /// The direction of largest area-weighted variance of the vertices where `keep` holds,
-    /// perpendicular to `normal` if given, or of least variance if `least`.
-    fn principal(&self, keep: impl Fn(usize) -> bool, normal: Option<DVec3>, least: bool) -> DVec3 {
+    /// perpendicular to `normal` if given, or of least variance if `least`; and how clearly
+    /// it is that: one less the ratio of its variance to the next one's (0 where the two are
+    /// equal, a round cross-section whose direction means nothing; 1 for a flat one).
+    fn principal(
+        &self,
+        keep: impl Fn(usize) -> bool,
+        normal: Option<DVec3>,
+        least: bool,
+    ) -> (DVec3, f64) {
         let project = |p: DVec3| normal.map_or(p, |n| p - n * n.dot(p));
         let (mut total, mut centre) = (0.0, DVec3::ZERO);
         for v in (0..self.positions.len()).filter(|&v| keep(v)) {
@@ -123,32 +130,38 @@ impl<'m> Body<'m> {
         let mut order = [0usize, 1, 2];
         order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
         // With a normal, its own direction has zero variance: the least is the second.
-        let pick = match (least, normal) {
-            (false, _) => order[0],
-            (true, None) => order[2],
-            (true, Some(_)) => order[1],
+        let (pick, next) = match (least, normal) {
+            (false, _) => (order[0], order[1]),
+            (true, None) => (order[2], order[1]),
+            (true, Some(_)) => (order[1], order[0]),
+        };
+        let (a, b) = (eigen.eigenvalues[pick], eigen.eigenvalues[next]);
+        let clarity = if least {
+            1.0 - a / b.max(f64::MIN_POSITIVE)
+        } else {
+            1.0 - b / a.max(f64::MIN_POSITIVE)
         };
         let e = eigen.eigenvectors.column(pick);
-        DVec3::new(e[0], e[1], e[2])
+        (DVec3::new(e[0], e[1], e[2]), clarity.clamp(0.0, 1.0))
     }
 
     /// The body's length axis (perpendicular to `front` if given), pointing from the feet to
     /// the head.
     pub(super) fn length_axis(&self, front: Option<DVec3>) -> DVec3 {
-        let axis = self.principal(|_| true, front, false);
+        let (axis, _) = self.principal(|_| true, front, false);
         let feet = (self.position(self.feet[0]) + self.position(self.feet[1])) / 2.0;
         let head = self.position(self.head) - feet;
         if axis.dot(head) < 0.0 { -axis } else { axis }
     }
 
     /// The way the body faces, perpendicular to `up` (not normalised): the mean of the torso's
-    /// direction of least horizontal variance, signed by the toes, and the toes' mean
-    /// direction.
+    /// direction of least horizontal variance, signed by the toes and weighted by how clearly
+    /// the torso is wider than deep, and the toes' mean direction.
     pub(super) fn facing(&self, up: DVec3) -> DVec3 {
         let torso_limit = TORSO * self.length as f32;
         let torso = |v: usize| self.area[v] > 0.0 && self.to_extremities[v] >= torso_limit;
         let has_torso = (0..self.positions.len()).any(torso);
-        let depth = if has_torso {
+        let (depth, clarity) = if has_torso {
             self.principal(torso, Some(up), true)
         } else {
             self.principal(|v| self.area[v] > 0.0, Some(up), true)
@@ -167,8 +180,9 @@ impl<'m> Body<'m> {
             })
             .sum();
         let signed = if depth.dot(toes) < 0.0 { -depth } else { depth };
-        // The torso alone is thrown by one-sided poses, the toes alone by turned feet; their
-        // mean read the synthetic bodies' named poses all right (docs/EVALUATION.md).
-        signed + toes / 2.0
+        // The torso alone is thrown by one-sided poses and by round waists, the toes alone by
+        // turned feet; their mean read the synthetic bodies' named poses all right
+        // (docs/EVALUATION.md).
+        signed * clarity + toes / 2.0
     }
 }

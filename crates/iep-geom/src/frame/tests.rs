@@ -1,5 +1,5 @@
 //! Frame detection on the bundled bodies (z up, facing −y), turned into every axis-aligned
-//! frame and by random rotations and mirrors.
+//! frame and by random rotations and mirrors, and on the real bodies of `assets/real/`.
 
 use super::*;
 use glam::{DQuat, Vec3};
@@ -40,6 +40,17 @@ fn close(a: DVec3, b: DVec3) -> bool {
 fn the_bundled_bodies_read_as_the_canonical_frame() {
     for body in bodies() {
         assert_eq!(Frame::detect(&body).unwrap(), Frame::CANONICAL);
+    }
+}
+
+/// Bodies no one here made, each in its own file's frame: y up, facing +z (two SMPL bodies,
+/// CesiumMan's bind pose with its round waist, MakeHuman's base mesh in decimetres).
+#[test]
+fn the_real_bodies_read_as_their_files_frame() {
+    let file = Frame::from_axes(Axis::PosY, Axis::PosZ).unwrap();
+    for name in ["13_643", "14_664", "cesiumman_bind", "makehuman"] {
+        let body = asset(&format!("real/{name}.obj"));
+        assert_eq!(Frame::detect(&body).unwrap(), file, "{name}");
     }
 }
 
