@@ -12,19 +12,17 @@ import numpy as np
 import pytest
 from conftest import REPO
 
+from iep_train.answers import COPIED, GEOMETRIC, UNCHANGED, load_model, model_rows
 from iep_train.data.bodies import SubjectRanges
 from iep_train.data.layouts import DataSpec
 from iep_train.data.loaders import SyntheticBodies
 from iep_train.data.synth import SynthConfig, generate
 from iep_train.evaluate import (
-    COPIED,
-    GEOMETRIC,
     SPLITS,
-    UNCHANGED,
+    cross_topology_poses,
     evaluate,
-    load_model,
-    model_rows,
     pairs,
+    surface_distance,
     table,
 )
 
@@ -50,6 +48,26 @@ def test_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return root
 
 
+def ground_truths(poses: Path, shapes: Path) -> dict[tuple[bytes, bytes], np.ndarray]:
+    """Every pair's ground truth in the set ``shapes``, keyed by the pose source's vertices
+    in the set ``poses`` (the same subjects and poses, on its own topology) and the shape
+    source's."""
+    truth = {}
+    for split in SPLITS:
+        ds, others = (SyntheticBodies(root, split, labels=True) for root in (shapes, poses))
+        index, other = (
+            {(s, p): i for i, (s, p) in enumerate(zip(d.subjects, d.poses, strict=True))}
+            for d in (ds, others)
+        )
+        for i in range(len(ds)):
+            pose = others.vertices(other[(ds.subjects[i], ds.poses[i])]).tobytes()
+            for j in range(len(ds)):
+                k = index.get((ds.subjects[j], ds.poses[i]))
+                if k is not None:
+                    truth[(pose, ds.vertices(j).tobytes())] = ds.vertices(k)
+    return truth
+
+
 def test_pairs_follow_the_protocol(test_set: Path) -> None:
     for split in SPLITS:
         ds = SyntheticBodies(test_set, split, labels=True)
@@ -63,15 +81,7 @@ def test_pairs_follow_the_protocol(test_set: Path) -> None:
 def test_an_oracle_scores_zero_and_the_baseline_what_iep_geom_says(
     test_set: Path, tmp_path: Path
 ) -> None:
-    truth: dict[tuple[bytes, bytes], np.ndarray] = {}
-    for split in SPLITS:
-        ds = SyntheticBodies(test_set, split, labels=True)
-        index = {(s, p): i for i, (s, p) in enumerate(zip(ds.subjects, ds.poses, strict=True))}
-        for i in range(len(ds)):
-            for j in range(len(ds)):
-                k = index.get((ds.subjects[j], ds.poses[i]))
-                if k is not None:
-                    truth[(ds.vertices(i).tobytes(), ds.vertices(j).tobytes())] = ds.vertices(k)
+    truth = ground_truths(test_set, test_set)
 
     def oracle(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
         return truth[(pose.tobytes(), shape.tobytes())]
@@ -230,3 +240,119 @@ def test_refining_the_bundled_models_results_restores_b_s_body_and_keeps_the_pos
     assert figures["refined"][1] < 0.8 * figures["one solve"][1], figures
     assert figures["refined"][0] < figures["one solve"][0], figures
     assert figures["refined"][0] < 0.5 * figures[UNCHANGED][0], figures
+
+
+@pytest.fixture(scope="module")
+def fine_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The test set's bodies (its configuration and seed) on the 6,890-vertex topology."""
+    root = tmp_path_factory.mktemp("eval6890")
+    config = SynthConfig(
+        subjects=10, subject_ranges=ADULTS, random_poses=0, topology="6890", preview_count=4
+    )
+    generate(root, config)
+    return root
+
+
+def test_the_cross_topology_protocol_gives_models_the_other_topologys_pose_sources(
+    test_set: Path, fine_set: Path, tmp_path: Path
+) -> None:
+    truth = ground_truths(fine_set, test_set)
+
+    def oracle(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
+        assert len(pose) == 6890 and len(shape) == 2500
+        return truth[(pose.tobytes(), shape.tobytes())]
+
+    models = {"oracle": (oracle, {})}
+    cross = evaluate(
+        models,
+        DataSpec(test_set),
+        tmp_path / "x",
+        pair_count=3,
+        seed=3,
+        pose_data=DataSpec(fine_set),
+    )
+    same = evaluate({}, DataSpec(test_set), tmp_path / "s", pair_count=3, seed=3)
+    assert cross["pose_data"] == str(fine_set) and same["pose_data"] is None
+    rows = cross["models"]
+    assert list(rows) == [
+        UNCHANGED,
+        COPIED,
+        GEOMETRIC,
+        "oracle",
+        "oracle, refined",
+        "oracle, registered",
+    ]
+    for split in SPLITS:
+        # The baselines keep the pose sources on the shape sources' topology (correspondence).
+        for name in (UNCHANGED, COPIED, GEOMETRIC):
+            assert rows[name]["splits"][split] == same["models"][name]["splits"][split]
+        assert rows["oracle"]["splits"][split]["disentanglement_error"] == 0.0
+        # Registered onto another subject's surface in the pose, b's body held by its edges.
+        registered = rows["oracle, registered"]["splits"][split]["disentanglement_error"]
+        unchanged = rows[UNCHANGED]["splits"][split]["disentanglement_error"]
+        assert 0 < registered < 0.2 * unchanged
+    assert (tmp_path / "x" / "report.png").stat().st_size > 1000
+
+
+def test_a_pose_source_missing_from_the_pose_data_is_named(test_set: Path) -> None:
+    poses = SyntheticBodies(test_set, "unseen_poses", labels=True)
+    subjects = SyntheticBodies(test_set, "unseen_subjects", labels=True)
+    triples = pairs(poses, 2, np.random.default_rng(0))
+    s, p = poses.subjects[triples[0][0]], poses.poses[triples[0][0]]
+    with pytest.raises(ValueError, match=f"other set: no mesh of subject {s} in pose {p}"):
+        cross_topology_poses(poses, subjects, triples, "other set")
+
+
+def test_the_bundled_model_across_topologies_from_the_command_line(
+    test_set: Path, fine_set: Path, tmp_path: Path
+) -> None:
+    """Pose sources on 6,890 vertices, shape sources on 2,500, through `python -m
+    iep_train.evaluate --pose-data`: the bundled model, refined and registered, within 0.35×
+    "shape unchanged" (docs/EVALUATION.md has the figures on more pairs); registration keeps
+    b's edges better than refinement alone, within 1.5× b's own edge error."""
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "iep_train.evaluate",
+            str(REPO / "assets" / "model.pt"),
+            "--data",
+            str(test_set),
+            "--pose-data",
+            str(fine_set),
+            "--pairs",
+            "2",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "cross-topology" in run.stdout and "ours, registered" in run.stdout
+    rows = json.loads((tmp_path / "report.json").read_text())["models"]
+
+    def mean(name: str, figure: str) -> float:
+        return float(np.mean([f[figure] for f in rows[name]["splits"].values()]))
+
+    unchanged = mean(UNCHANGED, "disentanglement_error")
+    for row in ("ours, refined", "ours, registered"):
+        assert mean(row, "disentanglement_error") < 0.35 * unchanged, row
+    edges = mean("ours, registered", "edge_length_error")
+    assert edges < mean("ours, refined", "edge_length_error")
+    assert edges < 1.5 * mean(UNCHANGED, "edge_length_error")
+
+
+def test_the_surface_distance_ignores_size_and_place_and_sees_the_pose(test_set: Path) -> None:
+    ds = SyntheticBodies(test_set, SPLITS[0], labels=True)
+    v, f = ds.vertices(0), ds.faces
+    assert surface_distance(v, (v, f), (v, f)) == 0.0
+    # The pose source at another size and place: scaled back to the shape's area, centred.
+    elsewhere = v * 10.0 + np.array([1.0, -2.0, 3.0], dtype=np.float32)
+    assert surface_distance(v, (elsewhere, f), (v, f)) < 1e-5
+    # Another pose is far, and the figure is in the shape source's units.
+    other = ds.vertices(1)
+    far = surface_distance(other, (v, f), (other, f))
+    assert far > 0.01
+    tenfold = surface_distance(other * 10, (v, f), (other * 10, f))
+    assert tenfold == pytest.approx(10 * far, rel=1e-4)

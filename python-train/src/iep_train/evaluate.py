@@ -3,6 +3,7 @@
     python -m iep_train.evaluate model.pt --data DATA --reference supervised=sup.pt --out DIR
     python -m iep_train.evaluate --data DATA --out DIR        # the geometric rows alone
     python -m iep_train.evaluate model.pt --data FAUST --holdout-subjects 8 9 --out DIR
+    python -m iep_train.evaluate model.pt --data SET6890 --pose-data SET2500 --out DIR
 
 The protocol is the layout's (:mod:`iep_train.data.layouts`: a synthetic set's own splits;
 FAUST's subjects × poses; DFAUST's subjects × sequences at LIMP's frames; a labelled OBJ
@@ -21,113 +22,44 @@ correspondence transfer, as ``iep`` and the viewer do by default), and with ``--
 also from a pose source given as a random half of its vertices in a random order (no
 correspondence left to lean on). Writes ``report.json`` and ``report.png`` (pose source | shape
 source | results | ground truth). Ground truth is read here, and only here.
+
+The cross-topology protocol (``--pose-data``): the models' pose sources come from a second
+dataset of the same subjects and poses on another topology (e.g. the same synthetic set made on
+2,500 vertices, the shape sources on 6,890), looked up by subject and pose, so that no vertex
+correspondence exists; the three baselines keep the pose sources on the shape source's
+topology, so "geometric" is what the same bodies give with correspondence. Each model is then
+measured raw, refined and registered (:func:`register`: fitted onto the pose source's surface,
+as ``iep`` does by default where it uses the model).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import warnings
 from collections.abc import Callable
 from pathlib import Path
 
 import iep_geom
 import numpy as np
-import torch
+from scipy.spatial import cKDTree
 from tqdm import tqdm
 
+from iep_train.answers import BASELINES, UNCHANGED, Transfer, load_model, model_rows
 from iep_train.atomic import write_text
 from iep_train.data import bounding_box_centre
-from iep_train.data.layouts import DataSpec, add_data_arguments, data_spec, open_split, protocol
+from iep_train.data.layouts import (
+    FORMATS,
+    DataSpec,
+    add_data_arguments,
+    data_spec,
+    open_split,
+    protocol,
+)
 from iep_train.data.loaders import MeshDataset
 from iep_train.data.preview import render_grid
 
 #: The test splits every layout's protocol has.
 SPLITS = ("unseen_subjects", "unseen_poses", "unseen_both")
-#: The row names of the two trivial answers and of the geometric transfer.
-UNCHANGED = "shape unchanged"
-COPIED = "pose source copied"
-GEOMETRIC = "geometric"
-
-#: ``transfer(pose, shape, faces) -> result``: a row of the evaluation.
-Transfer = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-
-
-def pose_copied(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """The pose source itself, moved so that its bounding-box centre is the shape source's."""
-    return pose - bounding_box_centre(pose) + bounding_box_centre(shape)
-
-
-#: The rows every report starts with: both trivial answers and the geometric transfer.
-BASELINES: dict[str, tuple[Transfer, dict]] = {
-    UNCHANGED: (lambda pose, shape, faces: shape, {"baseline": True}),
-    COPIED: (pose_copied, {"baseline": True}),
-    GEOMETRIC: (
-        lambda pose, shape, faces: iep_geom.correspondence_transfer(pose, shape, faces),
-        {"baseline": True},
-    ),
-}
-
-
-def refine(result: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """A model's result refined onto the shape source: the correspondence transfer with the
-    result as the pose source and the shape source as the shape (the result has the shape
-    source's faces), with iep_geom's refinement options (as ``iep`` and the viewer)."""
-    return iep_geom.correspondence_transfer(
-        np.ascontiguousarray(result, dtype=np.float32),
-        shape,
-        faces,
-        iterations=iep_geom.REFINE_ITERATIONS,
-        position_weight=iep_geom.REFINE_POSITION_WEIGHT,
-    )
-
-
-def refined(transfer: Transfer) -> Transfer:
-    """``transfer`` with its result refined (:func:`refine`)."""
-
-    def run(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
-        return refine(transfer(pose, shape, faces), shape, faces)
-
-    return run
-
-
-def without_correspondence(
-    pose: tuple[np.ndarray, np.ndarray], shape: tuple[np.ndarray, np.ndarray], seed: int = 0
-) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray]:
-    """For a pair that shares faces: the shape source with its vertices in a random order (so
-    that no correspondence is left and the model must be used), and the geometric transfer's
-    answer for the pair in that same order, the reference to measure a result against."""
-    answer = iep_geom.correspondence_transfer(pose[0], *shape)
-    order = np.random.default_rng(seed).permutation(len(shape[0]))
-    shuffled = (np.ascontiguousarray(shape[0][order]), np.argsort(order)[shape[1]])
-    return shuffled, answer[order]
-
-
-def shuffled_half(transfer: Transfer, seed: int) -> Transfer:
-    """``transfer`` given a random half of the pose source's vertices in a random order."""
-    rng = np.random.default_rng(seed)
-
-    def run(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
-        keep = rng.permutation(len(pose))[: len(pose) // 2]
-        return transfer(np.ascontiguousarray(pose[keep]), shape, faces)
-
-    return run
-
-
-def model_rows(
-    models: dict[str, tuple[Transfer, dict]], half: bool, seed: int
-) -> dict[str, tuple[Transfer, dict]]:
-    """Each model's rows: raw and refined, and the same from a shuffled half of the pose
-    source where ``half``."""
-    rows: dict[str, tuple[Transfer, dict]] = {}
-    for name, (transfer, metadata) in models.items():
-        inputs = {"": transfer}
-        if half:
-            inputs[", pose: shuffled half"] = shuffled_half(transfer, seed)
-        for suffix, given in inputs.items():
-            rows[name + suffix] = (given, metadata)
-            rows[f"{name}{suffix}, refined"] = (refined(given), metadata)
-    return rows
 
 
 def pairs(dataset: MeshDataset, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -150,35 +82,57 @@ def pairs(dataset: MeshDataset, count: int, rng: np.random.Generator) -> np.ndar
     return np.array([triples[k] for k in np.sort(chosen)], dtype=np.int64)
 
 
-def load_model(path: Path) -> tuple[Transfer, dict]:
-    """An exported model (the contract of :mod:`iep_train.export`) as a transfer function,
-    and its metadata."""
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", FutureWarning)
-            model = torch.jit.load(str(path), map_location="cpu")
-        metadata = json.loads(model.metadata())
-    except (RuntimeError, ValueError, AttributeError) as e:
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ValueError(f"{path}: not an exported iep model: {first}") from e
+def cross_topology_poses(
+    dataset: MeshDataset, others: MeshDataset, triples: np.ndarray, where: str
+) -> Callable[[int], np.ndarray]:
+    """``pose_of(i)``: the mesh of ``others`` with the subject and pose of ``dataset``'s mesh
+    ``i``, for every pose source of the triples (``ValueError`` naming the first one that
+    ``others`` lacks; ``where`` names ``others``)."""
+    index = {(s, p): n for n, (s, p) in enumerate(zip(others.subjects, others.poses, strict=True))}
+    found = {}
+    for i in np.unique(triples[:, 0]):
+        key = (dataset.subjects[i], dataset.poses[i])
+        if key not in index:
+            raise ValueError(f"{where}: no mesh of subject {key[0]} in pose {key[1]}")
+        found[int(i)] = index[key]
+    return lambda i: others.vertices(found[int(i)])
 
-    def transfer(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            out = model(torch.from_numpy(pose[None]), torch.from_numpy(shape[None]))
-        return out[0].numpy()
 
-    return transfer, metadata
+def surface_distance(
+    result: np.ndarray, pose: tuple[np.ndarray, np.ndarray], shape: tuple[np.ndarray, np.ndarray]
+) -> float:
+    """The figure where no ground truth exists (bodies that share nothing): the mean of the
+    nearest-vertex distances from the result to the pose source's vertices and back, the pose
+    source scaled to the shape source's surface area and both centred on their bounding
+    boxes, in the shape source's units. Bodies of other builds are never at zero: compare it
+    with the shape source's own ("b unchanged")."""
+
+    def area(v: np.ndarray, f: np.ndarray) -> float:
+        t = v[f]
+        return 0.5 * float(
+            np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum()
+        )
+
+    scale = np.sqrt(area(*shape) / area(*pose))
+    a = (pose[0] - bounding_box_centre(pose[0])) * scale
+    r = result - bounding_box_centre(result)
+    return float((cKDTree(a).query(r)[0].mean() + cKDTree(r).query(a)[0].mean()) / 2)
 
 
 def measure(
-    transfer: Transfer, dataset: MeshDataset, triples: np.ndarray
+    transfer: Transfer,
+    dataset: MeshDataset,
+    triples: np.ndarray,
+    pose_of: Callable[[int], np.ndarray] | None = None,
 ) -> tuple[dict[str, float], list[np.ndarray]]:
-    """Mean metrics of one model over the triples, and its results."""
+    """Mean metrics of one model over the triples, and its results; ``pose_of(i)`` gives the
+    pose source of mesh ``i`` (default: the mesh itself)."""
     errors, pmds, edges, distortions, results = [], [], [], [], []
     faces = dataset.faces
+    pose_of = pose_of or dataset.vertices
     for i, j, k in triples:
         shape, truth = dataset.vertices(j), dataset.vertices(k)
-        out = np.ascontiguousarray(transfer(dataset.vertices(i), shape, faces), dtype=np.float32)
+        out = np.ascontiguousarray(transfer(pose_of(i), shape, faces), dtype=np.float32)
         results.append(out)
         errors.append(iep_geom.disentanglement_error(out, truth))
         pmds.append(iep_geom.pmd(out, truth) * 1e4)
@@ -201,17 +155,23 @@ def evaluate(
     seed: int = 0,
     picture_pairs: int = 4,
     half: bool = False,
+    pose_data: DataSpec | None = None,
 ) -> dict:
     """Measures the baselines (both trivial answers and the geometric transfer) and every model
     on every test split; writes ``report.json`` and ``report.png`` into ``out``. Returns the
     report. Each model is measured raw and refined (and from a shuffled half of the pose
-    source where ``half``)."""
+    source where ``half``); with ``pose_data``, from its meshes as pose sources and registered
+    too (the cross-topology protocol)."""
     out.mkdir(parents=True, exist_ok=True)
-    rows = BASELINES | model_rows(models, half, seed)
     data = data.resolved()
+    pose_data = pose_data.resolved() if pose_data else None
+    pose_faces = open_split(pose_data, SPLITS[0]).faces if pose_data else None
+    baselines, models_rows = BASELINES, model_rows(models, half, seed, pose_faces)
+    rows = baselines | models_rows
     report: dict = {
         "data": str(data.path),
         "protocol": protocol(data),
+        "pose_data": str(pose_data.path) if pose_data else None,
         "pairs_per_split": pair_count,
         "seed": seed,
         "models": {},
@@ -231,9 +191,15 @@ def evaluate(
         triples = pairs(dataset, pair_count, rng)
         if len(triples) == 0:
             continue
+        pose_of, shown_faces = dataset.vertices, dataset.faces
+        if pose_data:
+            others = open_split(pose_data, split, labels=True)
+            pose_of = cross_topology_poses(dataset, others, triples, f"{pose_data.path} ({split})")
+            shown_faces = others.faces
         results = {}
         for name, (transfer, _) in rows.items():
-            figures, results[name] = measure(transfer, dataset, triples)
+            given = pose_of if name in models_rows else None
+            figures, results[name] = measure(transfer, dataset, triples, given)
             report["models"][name]["splits"][split] = figures
         if split == SPLITS[0]:
             # Pairs spread over the (sorted) triples, so that the pose sources differ.
@@ -241,7 +207,7 @@ def evaluate(
             for p in shown:
                 i, j, k = triples[p]
                 picture += [
-                    (dataset.vertices(i), dataset.faces, "pose source"),
+                    (pose_of(i), shown_faces, "pose source"),
                     (dataset.vertices(j), dataset.faces, "shape source"),
                     *((results[n][p], dataset.faces, n) for n in rows if n != UNCHANGED),
                     (dataset.vertices(k), dataset.faces, "ground truth"),
@@ -295,6 +261,13 @@ def main(argv: list[str] | None = None) -> None:
         metavar="NAME=MODEL",
         help="another exported model to compare (repeatable), e.g. supervised=sup.pt",
     )
+    parser.add_argument(
+        "--pose-data",
+        type=Path,
+        help="the cross-topology protocol: the models' pose sources from this dataset (the same "
+        "subjects and poses as --data on another topology, found by subject and pose)",
+    )
+    parser.add_argument("--pose-format", choices=("auto", *FORMATS), default="auto")
     parser.add_argument("--name", default="ours", help="the model's row name")
     parser.add_argument("--pairs", type=int, default=64, help="pairs per split")
     parser.add_argument("--seed", type=int, default=0)
@@ -315,10 +288,25 @@ def main(argv: list[str] | None = None) -> None:
             if not sep or not name or not path:
                 parser.error(f"--reference {item!r}: expected NAME=MODEL")
             models[name] = load_model(Path(path))
-        report = evaluate(models, spec, args.out, args.pairs, args.seed, half=args.shuffled_half)
+        pose_spec = (
+            DataSpec(args.pose_data, args.pose_format, spec.holdout_subjects, spec.holdout_poses)
+            if args.pose_data
+            else None
+        )
+        report = evaluate(
+            models,
+            spec,
+            args.out,
+            args.pairs,
+            args.seed,
+            half=args.shuffled_half,
+            pose_data=pose_spec,
+        )
     except (ValueError, OSError) as e:
         raise SystemExit(f"error: {e}") from e
     print(f"protocol: {report['protocol']}")
+    if report["pose_data"]:
+        print(f"cross-topology: the models' pose sources from {report['pose_data']}")
     print(table(report))
     print(f"{args.out / 'report.json'}, {args.out / 'report.png'}")
 

@@ -17,8 +17,9 @@ from pathlib import Path
 import iep_geom
 import numpy as np
 
-from iep_train.evaluate import load_model
-from iep_train.evaluate import refine as refine_onto
+from iep_train.answers import load_model
+from iep_train.answers import refine as refine_onto
+from iep_train.answers import register as register_onto
 
 #: A mesh: float32 vertices [n, 3] and int64 faces [m, 3].
 Mesh = tuple[np.ndarray, np.ndarray]
@@ -89,25 +90,51 @@ def transfer(
     only where the route needs it; the model's result is refined onto the shape source, then
     registered onto the pose source's surface and refined again (``register``; never for a raw
     result); ``up`` and ``front`` ("+x" … "-z") are the meshes' axes where known, detected
-    where not. ValueError for the geometric method on meshes that do not share faces."""
+    where not, and each input is scaled into the model's units by a power of ten
+    (``iep_geom.unit_factor``). ValueError for the geometric method on meshes that do not
+    share faces."""
     source = read_pose(pose)
     p, fp = source if isinstance(source, tuple) else (source, None)
     s, fs = read_shape(shape)
     if iep_geom.route(method, p, fp, s, fs) == "geometric":
         return iep_geom.correspondence_transfer(p, s, fs), fs
-    raw, _ = load_model(Path(model) if model is not None else bundled_model())
-    # The model reads both in its frame; the result is turned back into the shape source's.
-    into_pose = iep_geom.frame_rotation(p, fp, up, front)
-    into_shape = iep_geom.frame_rotation(s, fs, up, front)
-    pose_turned = (p @ into_pose.T).astype(np.float32)
-    turned = raw(pose_turned, (s @ into_shape.T).astype(np.float32), fs)
-    result = (turned @ into_shape).astype(np.float32)
+    raw, metadata = load_model(Path(model) if model is not None else bundled_model())
+    # The model reads both in its frame and units; the result is put back into the shape
+    # source's.
+    reference = metadata["normalisation"]["scale"]
+    pose_placement = _Placement(p, fp, up, front, reference)
+    shape_placement = _Placement(s, fs, up, front, reference)
+    pose_placed, shape_placed = pose_placement.to_model(p), shape_placement.to_model(s)
+    result = shape_placement.from_model(raw(pose_placed, shape_placed, fs))
     if not refine:
         return result, fs
     result = refine_onto(result, s, fs)
     if register:
-        # Fitted in the model's frame, as iep does (so that the fit turns with its inputs).
-        canonical = (result @ into_shape.T).astype(np.float32)
-        fitted = iep_geom.Registration(s, fs).fit(canonical, pose_turned, fp)
-        result = refine_onto((fitted @ into_shape).astype(np.float32), s, fs)
+        # Fitted where the model reads them, as iep does (so that the fit turns with them).
+        fitted = register_onto(shape_placement.to_model(result), pose_placed, fp, shape_placed, fs)
+        result = shape_placement.from_model(fitted)
     return result, fs
+
+
+class _Placement:
+    """How a mesh (faces ``f``) or point set (``f`` None) is put where a model reads it: turned
+    into the canonical frame (``iep_geom.frame_rotation``), then scaled into the model's units
+    (``iep_geom.unit_factor`` of its normalisation scale ``reference``), as ``iep`` does."""
+
+    def __init__(
+        self,
+        v: np.ndarray,
+        f: np.ndarray | None,
+        up: str | None,
+        front: str | None,
+        reference: float,
+    ) -> None:
+        self.rotation = iep_geom.frame_rotation(v, f, up, front)
+        turned = (v @ self.rotation.T).astype(np.float32)
+        self.factor = np.float32(iep_geom.unit_factor(turned, reference))
+
+    def to_model(self, v: np.ndarray) -> np.ndarray:
+        return ((v @ self.rotation.T).astype(np.float32) * self.factor).astype(np.float32)
+
+    def from_model(self, v: np.ndarray) -> np.ndarray:
+        return ((v / self.factor) @ self.rotation).astype(np.float32)
