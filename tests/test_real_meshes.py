@@ -1,8 +1,8 @@
-"""iep on meshes no one here made: the two SMPL bodies of assets/real/ (Neural Pose
-Transfer's demo meshes), in SMPL's own frame, with the bundled model. Their frames are read as
-SMPL's (y up, facing +z), and each one's pose put on the other without correspondence lands
-within half the shape source's distance to the geometric answer (the issue's floor), the
-shape source's edges kept."""
+"""iep on meshes no one here made (assets/real/), with the bundled model: the two SMPL
+bodies of Neural Pose Transfer's demo in SMPL's own frame (read as y up, facing +z; each one's
+pose put on the other without correspondence lands within half the shape source's distance to
+the geometric answer, the issue's floor, its edges kept); CesiumMan, a stylised glTF figure,
+walking on its own bind pose; MakeHuman's base mesh, in decimetres, in a real SMPL pose."""
 
 from pathlib import Path
 
@@ -10,7 +10,8 @@ import iep_geom
 import iep_train
 import numpy as np
 import pytest
-from iep_train.evaluate import without_correspondence
+from iep_train.answers import without_correspondence
+from iep_train.evaluate import surface_distance
 
 REAL = Path(__file__).resolve().parents[1] / "assets" / "real"
 NAMES = ("13_643", "14_664")
@@ -38,3 +39,31 @@ def test_a_real_pose_on_a_real_body_without_correspondence(
     np.testing.assert_array_equal(faces, shape[1])
     assert iep_geom.disentanglement_error(v, answer) < 0.5 * unchanged
     assert iep_geom.edge_length_error(v, shape[0], shape[1]) < 0.04
+
+
+def real(name: str) -> tuple[np.ndarray, np.ndarray]:
+    return iep_geom.load_mesh(REAL / f"{name}.obj")
+
+
+def test_cesiumman_walks_on_its_own_bind_pose_given_its_front() -> None:
+    """A stylised glTF figure (another model, 2,338 vertices), its own walk put on its bind
+    pose without correspondence: its front must be given (detection reads it 90° off)."""
+    pose = real("cesiumman_walk")
+    shape, answer = without_correspondence(pose, real("cesiumman_bind"))
+    unchanged = iep_geom.disentanglement_error(shape[0], answer)
+    v, _ = iep_train.transfer(pose, shape, up="+y", front="+z")
+    assert iep_geom.disentanglement_error(v, answer) < 0.65 * unchanged
+    assert iep_geom.edge_length_error(v, shape[0], shape[1]) < 0.02
+
+
+def test_a_body_in_decimetres_takes_a_pose_in_metres(meshes: dict) -> None:
+    """MakeHuman's base mesh (its own topology, in MakeHuman's decimetres) in a real SMPL pose
+    (metres): the result stays in decimetres, nearer the pose source's surface than b
+    unchanged by more than half, b's edges kept."""
+    shape = real("makehuman")
+    pose = meshes["14_664"]
+    v, _ = iep_train.transfer(pose, shape)
+    assert np.ptp(v, axis=0).max() > 10  # a body of 1.7 m in decimetres
+    unchanged = surface_distance(shape[0], pose, shape)
+    assert surface_distance(v, pose, shape) < 0.4 * unchanged
+    assert iep_geom.edge_length_error(v, *shape) < 0.03
