@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Every test of the project, Rust and Python, on a fresh clone: set-up, formatting, lints and
-# docs, the Rust test suites (unit, property, doc), the benchmarks once each as a smoke test,
-# the binding's type stubs, and pytest over python-train and the end-to-end tests.
+# Every test of the project, Rust and Python, on a fresh clone: set-up, formatting (rustfmt
+# and ruff first: they fail in seconds), lints and docs, the Rust test suites (unit, property,
+# doc), the benchmarks once each as a smoke test, the binding's type stubs, and pytest over
+# python-train and the end-to-end tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # Each step's heading says when it started (seconds since this script did): a run's profile.
@@ -15,6 +16,9 @@ chmod 700 "$XDG_RUNTIME_DIR"
 
 step "cargo fmt --check"
 cargo fmt --all --check
+step "ruff"
+.venv/bin/ruff check python-train tests crates/iep-infer/tests
+.venv/bin/ruff format --check python-train tests crates/iep-infer/tests
 step "cargo clippy -D warnings"
 cargo clippy --workspace --all-targets -- -D warnings
 step "cargo doc (warnings are errors)"
@@ -25,9 +29,6 @@ cargo test --workspace
 # own dependencies, not a second, optimised build of wgpu and libtorch's bindings.
 step "cargo test --bench '*' (each benchmark once)"
 cargo test --workspace --bench '*'
-step "ruff"
-.venv/bin/ruff check python-train tests crates/iep-infer/tests
-.venv/bin/ruff format --check python-train tests crates/iep-infer/tests
 step "the transfer against numpy/scipy and libigl (one repeat)"
 .venv/bin/python python-train/benchmarks/transfer_vs_peers.py --repeats 1
 step "the intrinsic loss: path trees against the incidence matrix (one repeat)"

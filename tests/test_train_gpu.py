@@ -47,9 +47,7 @@ def test_the_bundle_holds_the_wheel_and_the_packed_set(bundle: Path) -> None:
     assert packed["vertices"].shape[1:] == (2500, 3) and len(packed["names"]) > 0
 
 
-def test_a_short_run_trains_the_paper_networks_and_exports(
-    bundle: Path, tmp_path: Path
-) -> None:
+def test_a_short_run_trains_the_paper_networks_and_exports(bundle: Path, tmp_path: Path) -> None:
     out = tmp_path / "out"
     run = script("train", str(bundle), str(out), "15", PYTHON=sys.executable)
     assert run.returncode == 0, run.stderr[-3000:]
