@@ -45,13 +45,14 @@ def real(name: str) -> tuple[np.ndarray, np.ndarray]:
     return iep_geom.load_mesh(REAL / f"{name}.obj")
 
 
-def test_cesiumman_walks_on_its_own_bind_pose_given_its_front() -> None:
-    """A stylised glTF figure (another model, 2,338 vertices), its own walk put on its bind
-    pose without correspondence: its front must be given (detection reads it 90° off)."""
+def test_cesiumman_walks_on_its_own_bind_pose() -> None:
+    """A stylised glTF figure (another model, 2,338 vertices, in its own frame), its own walk
+    put on its bind pose without correspondence, both frames read from the bodies (a round
+    waist and a back foot pointing down once turned each 90°)."""
     pose = real("cesiumman_walk")
     shape, answer = without_correspondence(pose, real("cesiumman_bind"))
     unchanged = iep_geom.disentanglement_error(shape[0], answer)
-    v, _ = iep_train.transfer(pose, shape, up="+y", front="+z")
+    v, _ = iep_train.transfer(pose, shape)
     assert iep_geom.disentanglement_error(v, answer) < 0.65 * unchanged
     assert iep_geom.edge_length_error(v, shape[0], shape[1]) < 0.02
 

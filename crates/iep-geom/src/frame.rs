@@ -10,15 +10,16 @@
 //! - **front**: the mean of two directions: the torso's least horizontal variance (the
 //!   vertices far along the surface from every extremity: the torso is wider than it is deep),
 //!   signed the way the toes point and weighted by how much wider than deep the torso is (a
-//!   round waist says nothing), and the way the toes point from the rest of each foot;
+//!   round waist says nothing), and the way the toes point from the rest of each foot, each
+//!   toe weighted by how level it is (a foot pointing down says little);
 //! - up is then **snapped** to the coordinate axis nearest it when within [`SNAP_DEGREES`],
 //!   and the front, where up is an axis, to the nearest of the four axes perpendicular to it,
 //!   since files almost always keep the body along their axes: a body that leans in its file
 //!   keeps its lean instead of being stood up straight.
 //!
 //! It can be wrong for a body lying down, sitting or crouching (the length is no longer up),
-//! for one-sided poses that make the torso deeper than wide, for a walk whose back foot points
-//! down and back, and for meshes that are not human bodies; [`Frame::detect_with`] takes the up or front a user knows.
+//! for one-sided poses that make the torso deeper than wide, and for meshes that are not human
+//! bodies; [`Frame::detect_with`] takes the up or front a user knows.
 //!
 //! ```
 //! use iep_geom::frame::{Axis, Frame};

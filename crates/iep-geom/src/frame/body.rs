@@ -156,7 +156,8 @@ impl<'m> Body<'m> {
 
     /// The way the body faces, perpendicular to `up` (not normalised): the mean of the torso's
     /// direction of least horizontal variance, signed by the toes and weighted by how clearly
-    /// the torso is wider than deep, and the toes' mean direction.
+    /// the torso is wider than deep, and the toes' mean direction, each toe weighted by how
+    /// level it is.
     pub(super) fn facing(&self, up: DVec3) -> DVec3 {
         let torso_limit = TORSO * self.length as f32;
         let torso = |v: usize| self.area[v] > 0.0 && self.to_extremities[v] >= torso_limit;
@@ -175,8 +176,11 @@ impl<'m> Body<'m> {
                     total += self.area[v];
                     centre += self.area[v] * self.position(v);
                 }
-                let toe = self.position(self.feet[f]) - centre / total.max(f64::MIN_POSITIVE);
-                (toe - up * up.dot(toe)).normalize_or_zero()
+                let toe = (self.position(self.feet[f]) - centre / total.max(f64::MIN_POSITIVE))
+                    .normalize_or_zero();
+                // Horizontal, and as long as the toe is level: a foot pointing down (the back
+                // foot of a stride) says little of the way the body faces.
+                toe - up * up.dot(toe)
             })
             .sum();
         let signed = if depth.dot(toes) < 0.0 { -depth } else { depth };

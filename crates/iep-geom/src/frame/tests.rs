@@ -44,11 +44,12 @@ fn the_bundled_bodies_read_as_the_canonical_frame() {
 }
 
 /// Bodies no one here made, each in its own file's frame: y up, facing +z (two SMPL bodies,
-/// CesiumMan's bind pose with its round waist, MakeHuman's base mesh in decimetres).
+/// CesiumMan's bind pose with its round waist and its walk, whose back foot points down,
+/// MakeHuman's base mesh in decimetres).
 #[test]
 fn the_real_bodies_read_as_their_files_frame() {
     let file = Frame::from_axes(Axis::PosY, Axis::PosZ).unwrap();
-    for name in ["13_643", "14_664", "cesiumman_bind", "makehuman"] {
+    for name in ["13_643", "14_664", "cesiumman_bind", "cesiumman_walk", "makehuman"] {
         let body = asset(&format!("real/{name}.obj"));
         assert_eq!(Frame::detect(&body).unwrap(), file, "{name}");
     }
