@@ -14,7 +14,8 @@
   area, both centred; vertices to nearest vertices, both ways) beside b unchanged's, and its
   edge-length error to b.
 
-Each mesh's detected up and front first; a picture of every transfer to ``--out``.
+Each mesh's detected up and front first; a picture of the transfers without an answer to
+``--out``.
 
     .venv/bin/python python-train/benchmarks/real_meshes.py [--out docs/real_meshes.png]
 """
