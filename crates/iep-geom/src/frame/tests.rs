@@ -49,7 +49,13 @@ fn the_bundled_bodies_read_as_the_canonical_frame() {
 #[test]
 fn the_real_bodies_read_as_their_files_frame() {
     let file = Frame::from_axes(Axis::PosY, Axis::PosZ).unwrap();
-    for name in ["13_643", "14_664", "cesiumman_bind", "cesiumman_walk", "makehuman"] {
+    for name in [
+        "13_643",
+        "14_664",
+        "cesiumman_bind",
+        "cesiumman_walk",
+        "makehuman",
+    ] {
         let body = asset(&format!("real/{name}.obj"));
         assert_eq!(Frame::detect(&body).unwrap(), file, "{name}");
     }
