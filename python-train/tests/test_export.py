@@ -97,9 +97,7 @@ def test_results_are_in_the_shape_sources_frame(exported) -> None:
     offset = torch.tensor([5.0, -2.0, 7.0])
     with torch.no_grad():
         moved = model(pose + 1.0, shape + offset)
-        # Rounding only: coordinates near 7 carry about 5e-7 each, and instance normalisation
-        # cancels the pose code's per-channel part of G's first layer.
-        torch.testing.assert_close(moved, model(pose, shape) + offset, rtol=0, atol=1e-4)
+        torch.testing.assert_close(moved, model(pose, shape) + offset, rtol=0, atol=1e-5)
 
 
 def test_metadata_follows_the_contract(exported) -> None:

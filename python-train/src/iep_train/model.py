@@ -96,14 +96,9 @@ class SPAdaIN(nn.Module):
         self.pose_beta = nn.Linear(pose_dim, channels)
 
     def forward(self, x: Tensor, shape: Tensor, z: Tensor) -> Tensor:
-        return self.modulate(self.norm(x), shape, z)
-
-    def modulate(self, normed: Tensor, shape: Tensor, z: Tensor) -> Tensor:
-        """The scale and shift of features already normalised (a block normalises its input
-        once for both of the SPAdaINs that read it)."""
         gamma = self.gamma(shape) + self.pose_gamma(z).unsqueeze(2)
         beta = self.beta(shape) + self.pose_beta(z).unsqueeze(2)
-        return torch.addcmul(beta, normed, gamma)
+        return self.norm(x) * gamma + beta
 
 
 class SPAdaINResBlock(nn.Module):
@@ -120,10 +115,9 @@ class SPAdaINResBlock(nn.Module):
         self.skip_conv = nn.Conv1d(channels_in, channels_out, 1)
 
     def forward(self, x: Tensor, shape: Tensor, z: Tensor) -> Tensor:
-        normed = self.norm1.norm(x)  # the same instance normalisation as skip_norm's
-        y = self.conv1(torch.relu(self.norm1.modulate(normed, shape, z)))
+        y = self.conv1(torch.relu(self.norm1(x, shape, z)))
         y = self.conv2(torch.relu(self.norm2(y, shape, z)))
-        return y + self.skip_conv(torch.relu(self.skip_norm.modulate(normed, shape, z)))
+        return y + self.skip_conv(torch.relu(self.skip_norm(x, shape, z)))
 
 
 class Generator(nn.Module):
@@ -142,11 +136,8 @@ class Generator(nn.Module):
 
     def forward(self, z: Tensor, shape: Tensor) -> Tensor:
         s = _points_first(shape)
-        # `inp` reads [pose code, xyz] at every vertex; the code is the same at each, so its
-        # part is one product per mesh, not one per vertex (a quarter of G's arithmetic).
-        p = z.shape[1]
-        per_mesh = nn.functional.linear(z, self.inp.weight[:, :p, 0], self.inp.bias)
-        x = nn.functional.conv1d(s, self.inp.weight[:, p:]) + per_mesh.unsqueeze(2)
+        code = z.unsqueeze(2).expand(-1, -1, s.shape[2])
+        x = self.inp(torch.cat([code, s], dim=1))
         for block in self.blocks:
             x = block(x, s, z)
         x = self.out(torch.relu(self.out_norm(x, s, z)))
