@@ -15,6 +15,7 @@ import time
 import warnings
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import iep_geom
 import numpy as np
@@ -22,6 +23,7 @@ import pytest
 import torch
 from conftest import REPO, TINY, config_file
 
+import iep_train.train as train_module
 from iep_train.config import TrainConfig
 from iep_train.data.layouts import DataSpec
 from iep_train.distributed import Distributed
@@ -370,6 +372,20 @@ def test_a_time_budget_stops_the_run_with_a_checkpoint(synth_set: Path, tmp_path
     config = config_file(tmp_path, replace(TINY, stages=(100_000, 0, 0)))
     main(["--config", config, *data_out(synth_set, run), "--time-budget", "3"])
     stopped = checkpoint(run)["iteration"]
-    assert 0 < stopped < 100_000 and stopped % 10 == 0
+    assert 0 < stopped < 100_000
     main(["--resume", str(run), "--stop-at", str(stopped + 2)])
     assert checkpoint(run)["iteration"] == stopped + 2
+
+
+def test_the_time_budget_is_looked_at_before_every_iteration(
+    synth_set: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A clock that moves one second each time the loop reads it: with 2.5 seconds the run
+    stops after two iterations (one of the paper networks on a CPU takes seconds, so a budget
+    looked at every tenth iteration overran it tenfold)."""
+    ticks = iter(range(1_000))
+    monkeypatch.setattr(train_module, "time", SimpleNamespace(monotonic=lambda: next(ticks)))
+    run = tmp_path / "run"
+    config = config_file(tmp_path, replace(TINY, stages=(100, 0, 0)))
+    main(["--config", config, *data_out(synth_set, run), "--time-budget", "2.5"])
+    assert checkpoint(run)["iteration"] == 2

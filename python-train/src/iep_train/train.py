@@ -320,16 +320,20 @@ class Trainer:
         try:
             with stop_requests() as stop:
                 while self.iteration < end:
-                    if any(self.group.gather(stop.asked)):
+                    # One gather an iteration for both: whether a process was asked to stop,
+                    # and whether the time budget is spent (an iteration of the paper networks
+                    # on a CPU takes seconds, so the budget is looked at before every one).
+                    spent = budget_s is not None and time.monotonic() - start > budget_s
+                    flags = self.group.gather((stop.asked, spent))
+                    asked, over = any(a for a, _ in flags), any(s for _, s in flags)
+                    if asked:
                         self.save()
                         bar.close()
                         where = f"{self.run / 'checkpoint.pt'} at iteration {self.iteration}"
                         print(f"\ninterrupted: {where}", file=sys.stderr)
                         raise KeyboardInterrupt
-                    if budget_s is not None and self.iteration % 10 == 0:
-                        over = any(self.group.gather(time.monotonic() - start > budget_s))
-                        if over:
-                            break
+                    if over:
+                        break
                     logs = self.step()
                     self.iteration += 1
                     bar.update()
