@@ -14,6 +14,13 @@ scripts/setup.sh
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 chmod 700 "$XDG_RUNTIME_DIR"
 
+# anny's cache (its topology and skinning kernel: about four minutes of one core, the first
+# time) builds beside the cargo steps; the Python steps wait for it.
+cache_log=$(mktemp)
+.venv/bin/python -m iep_train.data cache >"$cache_log" 2>&1 &
+cache=$!
+trap 'kill "$cache" 2>/dev/null || true; rm -f "$cache_log"' EXIT
+
 step "cargo fmt --check"
 cargo fmt --all --check
 step "ruff"
@@ -23,12 +30,17 @@ step "cargo clippy -D warnings"
 cargo clippy --workspace --all-targets -- -D warnings
 step "cargo doc (warnings are errors)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --quiet
-step "cargo test"
-cargo test --workspace
-# Criterion runs each benchmark once under `cargo test`: a smoke test built with the tests'
-# own dependencies, not a second, optimised build of wgpu and libtorch's bindings.
-step "cargo test --bench '*' (each benchmark once)"
-cargo test --workspace --bench '*'
+# Every target in one build (units, integration tests, binaries, examples, benchmarks), so the
+# benchmarks compile beside the tests; criterion runs each benchmark once under `cargo test`: a
+# smoke test built with the tests' own dependencies, not a second, optimised build of wgpu and
+# libtorch's bindings. The doc tests (which `--all-targets` leaves out) after it.
+step "cargo test --all-targets (each benchmark once)"
+cargo test --workspace --all-targets
+step "cargo test --doc"
+cargo test --workspace --doc
+step "anny's cache (built in the background since the set-up)"
+wait "$cache" || { cat "$cache_log" >&2; echo "test: anny's cache did not build" >&2; exit 1; }
+tail -n 1 "$cache_log"
 step "the transfer against numpy/scipy and libigl (one repeat)"
 .venv/bin/python python-train/benchmarks/transfer_vs_peers.py --repeats 1
 step "the intrinsic loss: path trees against the incidence matrix (one repeat)"

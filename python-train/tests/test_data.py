@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 from conftest import SMALL
 
+from iep_train.data.__main__ import main as data_main
 from iep_train.data.bodies import (
+    CACHE,
     TOPOLOGIES,
     Subject,
     SubjectRanges,
@@ -112,6 +114,15 @@ def test_the_committed_topology_is_what_the_decimator_makes(name: str) -> None:
         return np.einsum("vij,vi->vj", rest[faces[t.triangles]], t.weights)
 
     np.testing.assert_allclose(points(built), points(committed), atol=5e-3)
+
+
+def test_the_cache_command_leaves_anny_s_model_and_kernels_in_the_project_cache(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    data_main(["cache"])
+    assert "anny's cache is built" in capsys.readouterr().out
+    assert list((CACHE / "anny").glob("v*/*.safetensors"))
+    assert any((CACHE / "warp").rglob("*.o"))  # the CPU skinning kernel, compiled
 
 
 def test_unknown_topology_is_named() -> None:

@@ -1,6 +1,6 @@
 """``python -m iep_train.data``: generate the synthetic set, write it in a public dataset's
 layout, pack a split into one ``.npz``, rebuild a topology's mapping file, write the bundled
-sample meshes, or write a sample motion."""
+sample meshes, write a sample motion, or build the body model's cache ahead of them."""
 
 from __future__ import annotations
 
@@ -9,10 +9,18 @@ import time
 from dataclasses import fields
 from pathlib import Path
 
-from iep_train.data.bodies import TOPOLOGIES, SubjectRanges, build_topology, save_topology
+from iep_train.data.bodies import (
+    CACHE,
+    TOPOLOGIES,
+    Subject,
+    SubjectRanges,
+    build_topology,
+    pose_bodies,
+    save_topology,
+)
 from iep_train.data.layout_writers import LAYOUTS, write_layout
 from iep_train.data.loaders import SyntheticBodies, pack
-from iep_train.data.poses import SEQUENCES
+from iep_train.data.poses import POSES, SEQUENCES
 from iep_train.data.synth import KINDS, SynthConfig, generate, write_motion, write_samples
 
 
@@ -76,6 +84,10 @@ def main(argv: list[str] | None = None) -> None:
     motion.add_argument("--sequence", choices=sorted(SEQUENCES), default="kicks")
     motion.add_argument("--frames", type=int, default=24)
     motion.add_argument("--out", type=Path, default=Path("runs/motion"))
+    commands.add_parser(
+        "cache",
+        help=f"build anny's topology and skinning kernels into {CACHE} (minutes, once)",
+    )
     args = parser.parse_args(argv)
 
     start = time.perf_counter()
@@ -122,6 +134,9 @@ def main(argv: list[str] | None = None) -> None:
         paths = write_motion(args.out, args.sequence, args.frames)
         seconds = time.perf_counter() - start
         print(f"{args.out}: {len(paths)} frames of {args.sequence} ({seconds:.1f} s)")
+    elif args.command == "cache":
+        pose_bodies(Subject(0.5, 0.5, 0.5, 0.5, 0.5, 0.5), [POSES[0]])  # the model and a pose
+        print(f"{CACHE}: anny's cache is built ({time.perf_counter() - start:.1f} s)")
     elif args.command == "topology":
         path = save_topology(build_topology(args.name))
         print(f"{path} ({time.perf_counter() - start:.1f} s)")

@@ -1,8 +1,9 @@
 """Parametric bodies from the ``anny`` model: subjects (phenotypes), posing, and the fixed
 decimated topologies every generated body is mapped onto.
 
-anny builds its topology once (about a minute, 0.8 GB) into a cache; the cache lives in the
-project's ``.cache/`` (``ANNY_CACHE_DIR``, ``WARP_CACHE_PATH``), never the home folder.
+anny builds its topology once (about four minutes of one core, 0.8 GB) into a cache; the cache
+lives in the project's ``.cache/`` (``ANNY_CACHE_DIR``, ``WARP_CACHE_PATH``), never the home
+folder. ``python -m iep_train.data cache`` builds it ahead of other work.
 """
 
 from __future__ import annotations
