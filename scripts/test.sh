@@ -47,6 +47,10 @@ step "the intrinsic loss: path trees against the incidence matrix (one repeat)"
 .venv/bin/python python-train/benchmarks/intrinsic_loss.py --repeats 1
 step "the binding's type stubs against the built module (stubtest)"
 .venv/bin/python -m mypy.stubtest iep_geom --allowlist crates/iep-geom-py/stubtest-allowlist.txt
-step "pytest"
-.venv/bin/python -m pytest python-train tests --durations=15
+# Two workers, a test file each at a time (so a file's fixtures are made once), and one torch
+# thread each: most tests are a single thread of Python or a subprocess, and two workers of two
+# OpenMP threads each on two cores spin against each other (slower than one worker);
+# a serial run of two threads takes about 1.6× as long as this on the 2-core machine.
+step "pytest (two workers)"
+OMP_NUM_THREADS=1 .venv/bin/python -m pytest python-train tests -n 2 --dist loadfile --durations=15
 step "done"

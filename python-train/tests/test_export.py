@@ -97,7 +97,9 @@ def test_results_are_in_the_shape_sources_frame(exported) -> None:
     offset = torch.tensor([5.0, -2.0, 7.0])
     with torch.no_grad():
         moved = model(pose + 1.0, shape + offset)
-        torch.testing.assert_close(moved, model(pose, shape) + offset, rtol=0, atol=1e-5)
+        # Rounding-level for coordinates near 7 (an ulp is 5e-7), whose last bits move with the
+        # order of the networks' sums, and so with the number of threads.
+        torch.testing.assert_close(moved, model(pose, shape) + offset, rtol=0, atol=2e-5)
 
 
 def test_metadata_follows_the_contract(exported) -> None:

@@ -314,6 +314,15 @@ class Trainer:
             disable=not self.group.main,
             dynamic_ncols=True,
         )
+
+        def report(logs: dict[str, float]) -> None:
+            stage = 0 if self.config.supervised else self.config.stage(self.iteration - 1)
+            bar.set_postfix({"stage": stage, **{k: f"{v:.4g}" for k, v in logs.items()}})
+            if writer is not None:
+                for key, value in logs.items():
+                    writer.add_scalar(f"loss/{key}", value, self.iteration)
+
+        logs: dict[str, float] = {}
         # Ctrl-C and SIGTERM only ask: the loop stops between iterations, so that a checkpoint
         # never holds half an iteration's updates, and every process stops at the same one.
         start = time.monotonic()
@@ -333,20 +342,14 @@ class Trainer:
                         print(f"\ninterrupted: {where}", file=sys.stderr)
                         raise KeyboardInterrupt
                     if over:
+                        if logs and self.iteration % self.config.log_every:
+                            report(logs)  # the losses the run stopped at
                         break
                     logs = self.step()
                     self.iteration += 1
                     bar.update()
                     if self.iteration % self.config.log_every == 0 or self.iteration == end:
-                        stage = (
-                            0 if self.config.supervised else self.config.stage(self.iteration - 1)
-                        )
-                        bar.set_postfix(
-                            {"stage": stage, **{k: f"{v:.4g}" for k, v in logs.items()}}
-                        )
-                        if writer is not None:
-                            for key, value in logs.items():
-                                writer.add_scalar(f"loss/{key}", value, self.iteration)
+                        report(logs)
                     if self.iteration % self.config.checkpoint_every == 0:
                         self.save()
         finally:
