@@ -14,8 +14,8 @@ scripts/setup.sh
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 chmod 700 "$XDG_RUNTIME_DIR"
 
-# anny's cache (its topology and skinning kernel: about four minutes of one core, the first
-# time) builds beside the cargo steps; the Python steps wait for it.
+# anny's cache (its topology and skinning kernel: about 40 s, the first time) builds beside
+# the cargo steps; the Python steps wait for it.
 cache_log=$(mktemp)
 .venv/bin/python -m iep_train.data cache >"$cache_log" 2>&1 &
 cache=$!

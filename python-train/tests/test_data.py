@@ -18,6 +18,7 @@ from iep_train.data.bodies import (
     SubjectRanges,
     Topology,
     build_topology,
+    load_blend_shape,
     pose_bodies,
     reference_faces,
     rest_body,
@@ -123,6 +124,35 @@ def test_the_cache_command_leaves_anny_s_model_and_kernels_in_the_project_cache(
     assert "anny's cache is built" in capsys.readouterr().out
     assert list((CACHE / "anny").glob("v*/*.safetensors"))
     assert any((CACHE / "warp").rglob("*.o"))  # the CPU skinning kernel, compiled
+
+
+def test_the_blend_shape_reader_gives_anny_s_own_tensors(tmp_path: Path) -> None:
+    """Every 100th of anny's blend-shape files, in both precisions, equal bit for bit to what
+    anny's own (slow) reader makes of them; a repeated index keeps its last line, as anny's
+    does; a bad line is an error naming the file."""
+    import gzip
+    from types import SimpleNamespace
+
+    import torch
+    from anny.models.full_model import load_blend_shape as anny_s
+    from anny.paths import get_anny_root_dir
+
+    files = sorted(Path(get_anny_root_dir(), "data/mpfb2/targets").rglob("*.target.gz"))
+    assert len(files) > 1000
+    repeated = tmp_path / "repeated.target.gz"
+    with gzip.open(repeated, "wt") as f:
+        f.write("3 .5 -1.25 2\n0 1e-3 2 3\n3 4 5 -.119\n")
+    world, count = SimpleNamespace(apply=lambda t: t * 0.1 + 1.0), 20_000  # ≥ the base mesh's
+    for path in [*files[::100], repeated]:
+        for dtype in (torch.float32, torch.float64):
+            ours = load_blend_shape(path, count, world, dtype)
+            assert torch.equal(ours, anny_s(path, count, world, dtype)), path
+    assert load_blend_shape(repeated, 4, world, torch.float64)[3, 2] == -0.119 * 0.1 + 1.0
+    bad = tmp_path / "bad.target.gz"
+    with gzip.open(bad, "wt") as f:
+        f.write("0 1 2 3\n9 1 2 3\n")
+    with pytest.raises(ValueError, match=r"bad\.target\.gz: a vertex index outside 0\.\.3"):
+        load_blend_shape(bad, 4, world, torch.float64)
 
 
 def test_unknown_topology_is_named() -> None:

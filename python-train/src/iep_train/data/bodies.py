@@ -1,9 +1,9 @@
 """Parametric bodies from the ``anny`` model: subjects (phenotypes), posing, and the fixed
 decimated topologies every generated body is mapped onto.
 
-anny builds its topology once (about four minutes of one core, 0.8 GB) into a cache; the cache
-lives in the project's ``.cache/`` (``ANNY_CACHE_DIR``, ``WARP_CACHE_PATH``), never the home
-folder. ``python -m iep_train.data cache`` builds it ahead of other work.
+anny builds its topology once (about 40 s, 0.8 GB) into a cache; the cache lives in the
+project's ``.cache/`` (``ANNY_CACHE_DIR``, ``WARP_CACHE_PATH``), never the home folder.
+``python -m iep_train.data cache`` builds it ahead of other work.
 """
 
 from __future__ import annotations
@@ -12,11 +12,15 @@ import os
 from dataclasses import asdict, dataclass
 from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from iep_train.atomic import atomic_path
 from iep_train.data.poses import Pose
+
+if TYPE_CHECKING:
+    import torch
 
 REPO = Path(__file__).resolve().parents[4]
 CACHE = Path(os.environ.get("IEP_CACHE_DIR", REPO / ".cache"))
@@ -92,8 +96,48 @@ def anny_model():  # noqa: ANN201 (anny's type)
     os.environ.setdefault("ANNY_CACHE_DIR", str(CACHE / "anny"))
     os.environ.setdefault("WARP_CACHE_PATH", str(CACHE / "warp"))
     import anny
+    import anny.models.full_model
 
-    return anny.Anny(rig="anny", topology="anny-noeyes-notongue", pose_parameterization="local-ref")
+    # anny 0.6.2 reads its 1,136 blend shapes a text line and a tensor at a time: about 200 of
+    # the 235 s its cache takes on one core. The same files read by numpy give the same tensors
+    # (32 s in all); anny's own reader is put back once the model is built.
+    own = anny.models.full_model.load_blend_shape
+    anny.models.full_model.load_blend_shape = load_blend_shape
+    try:
+        return anny.Anny(
+            rig="anny", topology="anny-noeyes-notongue", pose_parameterization="local-ref"
+        )
+    finally:
+        anny.models.full_model.load_blend_shape = own
+
+
+def load_blend_shape(
+    path: str | Path,
+    vertices_count: int,
+    world_transformation: object,
+    dtype: torch.dtype,
+) -> torch.Tensor:
+    """anny's ``load_blend_shape``: a gzipped text file of ``index dx dy dz`` lines (decimetres,
+    later lines winning) as a ``[vertices_count, 3]`` tensor of offsets, moved into anny's
+    world by ``world_transformation``."""
+    import gzip
+
+    import torch
+
+    with gzip.open(path, "rt") as text:
+        rows = np.loadtxt(text, dtype=np.float64, ndmin=2)
+    offsets = torch.zeros((vertices_count, 3), dtype=dtype)
+    if len(rows):
+        index = rows[:, 0].astype(np.int64)
+        if rows.shape[1] != 4 or (index != rows[:, 0]).any():
+            raise ValueError(f"{path}: expected lines of an integer index and three offsets")
+        if index.min() < 0 or index.max() >= vertices_count:
+            raise ValueError(f"{path}: a vertex index outside 0..{vertices_count - 1}")
+        # The last line of each index, as anny's loop leaves it.
+        _, last = np.unique(index[::-1], return_index=True)
+        keep = len(index) - 1 - last
+        offsets[torch.from_numpy(index[keep])] = torch.from_numpy(rows[keep, 1:]).to(dtype)
+    return world_transformation.apply(offsets)
 
 
 @cache
