@@ -14,35 +14,18 @@ scripts/setup.sh
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 chmod 700 "$XDG_RUNTIME_DIR"
 
+# anny's cache (its topology and skinning kernel: about 40 s, the first time) builds beside
+# the cargo steps; the Python steps wait for it.
+cache_log=$(mktemp)
+.venv/bin/python -m iep_train.data cache >"$cache_log" 2>&1 &
+cache=$!
+trap 'kill "$cache" 2>/dev/null || true; rm -f "$cache_log"' EXIT
+
 step "cargo fmt --check"
 cargo fmt --all --check
 step "ruff"
 .venv/bin/ruff check python-train tests crates/iep-infer/tests
 .venv/bin/ruff format --check python-train tests crates/iep-infer/tests
-# The Python half needs .venv and the binding but none of cargo's builds, so it runs in the
-# background beside clippy, the docs and the Rust tests, which leave a core idle much of the
-# time (rustdoc and the test runs are mostly one thread): anny's cache, the Python benchmarks
-# once, the binding's stubs, and pytest over python-train on one worker. Its output is shown
-# when it is waited for, after the Rust tests.
-python_half() {
-    step "anny's cache (about 40 s the first time)"
-    .venv/bin/python -m iep_train.data cache
-    step "the transfer against numpy/scipy and libigl (one repeat)"
-    .venv/bin/python python-train/benchmarks/transfer_vs_peers.py --repeats 1
-    step "the intrinsic loss: path trees against the incidence matrix (one repeat)"
-    .venv/bin/python python-train/benchmarks/intrinsic_loss.py --repeats 1
-    step "the binding's type stubs against the built module (stubtest)"
-    .venv/bin/python -m mypy.stubtest iep_geom --allowlist crates/iep-geom-py/stubtest-allowlist.txt
-    # One torch thread: most tests are a single thread of Python or a subprocess, and OpenMP
-    # threads spin against whatever else has the cores.
-    step "pytest python-train (one worker, beside cargo)"
-    OMP_NUM_THREADS=1 .venv/bin/python -m pytest python-train --durations=10
-}
-python_log=$(mktemp)
-python_half >"$python_log" 2>&1 &
-python=$!
-trap 'pkill -TERM -P "$python" 2>/dev/null || true; rm -f "$python_log"' EXIT
-
 step "cargo clippy -D warnings"
 cargo clippy --workspace --all-targets -- -D warnings
 step "cargo doc (warnings are errors)"
@@ -55,14 +38,19 @@ step "cargo test --all-targets (each benchmark once)"
 cargo test --workspace --all-targets
 step "cargo test --doc"
 cargo test --workspace --doc
-step "the Python half (in the background since clippy began)"
-status=0
-wait "$python" || status=$?
-cat "$python_log"
-((status == 0)) || { echo "test: the Python half failed (above)" >&2; exit 1; }
-# The end-to-end tests run cargo's executables: two workers, a test file each at a time (so a
-# file's fixtures are made once), one torch thread each (two workers of two OpenMP threads on
-# two cores spin against each other, slower than one worker).
-step "pytest tests (end to end, two workers)"
-OMP_NUM_THREADS=1 .venv/bin/python -m pytest tests -n 2 --dist loadfile --durations=10
+step "anny's cache (built in the background since the set-up)"
+wait "$cache" || { cat "$cache_log" >&2; echo "test: anny's cache did not build" >&2; exit 1; }
+tail -n 1 "$cache_log"
+step "the transfer against numpy/scipy and libigl (one repeat)"
+.venv/bin/python python-train/benchmarks/transfer_vs_peers.py --repeats 1
+step "the intrinsic loss: path trees against the incidence matrix (one repeat)"
+.venv/bin/python python-train/benchmarks/intrinsic_loss.py --repeats 1
+step "the binding's type stubs against the built module (stubtest)"
+.venv/bin/python -m mypy.stubtest iep_geom --allowlist crates/iep-geom-py/stubtest-allowlist.txt
+# Two workers, a test file each at a time (so a file's fixtures are made once), and one torch
+# thread each: most tests are a single thread of Python or a subprocess, and two workers of two
+# OpenMP threads each on two cores spin against each other (slower than one worker);
+# a serial run of two threads takes about 1.6× as long as this on the 2-core machine.
+step "pytest (two workers)"
+OMP_NUM_THREADS=1 .venv/bin/python -m pytest python-train tests -n 2 --dist loadfile --durations=15
 step "done"
