@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> None:
     motion.add_argument("--out", type=Path, default=Path("runs/motion"))
     commands.add_parser(
         "cache",
-        help=f"build anny's topology and skinning kernels into {CACHE} (minutes, once)",
+        help=f"build anny's topology and skinning kernel into {CACHE} (about 40 s, once)",
     )
     args = parser.parse_args(argv)
 
