@@ -11,6 +11,10 @@
 //! negative semi-definite (libigl's sign, see [`laplacian`]); geodesic distances are `f32`
 //! with `INFINITY` for unreachable vertices.
 //!
+//! Feature `motion` (on by default): motion sequences, `Sequence` (a folder of frames or a
+//! DFAUST HDF5 entry) and `io::write_motion_glb` (animated glTF). The Python binding builds
+//! without it.
+//!
 //! ```
 //! use iep_geom::{Connectivity, GeodesicGraph, distortion_ranking, primitives, top_n};
 //! let body = primitives::icosphere(3);
@@ -33,6 +37,7 @@ pub mod metrics;
 pub mod primitives;
 pub mod ranking;
 pub mod register;
+#[cfg(feature = "motion")]
 pub mod sequence;
 pub mod smoothing;
 pub mod surface;
@@ -56,6 +61,7 @@ pub use metrics::{
 };
 pub use ranking::{DEFAULT_SEEDS, distortion_ranking, distortion_ranking_pair, top_n};
 pub use register::{RegisterOptions, Registration};
+#[cfg(feature = "motion")]
 pub use sequence::Sequence;
 pub use smoothing::{
     DEFAULT_LAMBDA, GROUP_ITERATIONS, SmoothedCopy, laplacian_group, smooth, smooth_many,

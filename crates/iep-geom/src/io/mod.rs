@@ -7,6 +7,7 @@
 
 #[cfg(test)]
 mod corpus_tests;
+#[cfg(feature = "motion")]
 mod glb;
 #[cfg(test)]
 mod mutation_tests;
@@ -18,6 +19,7 @@ use std::path::Path;
 
 use glam::Vec3;
 
+#[cfg(feature = "motion")]
 pub use glb::write_motion_glb;
 pub use obj::{read_obj, write_obj};
 pub use ply::{PlyEncoding, read_ply, write_ply};
