@@ -8,6 +8,11 @@ cd "$(dirname "$0")/.."
 # Each step's heading says when it started (seconds since this script did): a run's profile.
 step() { printf '\n\033[1m== %s\033[0m  (at %d s)\n' "$*" "$SECONDS"; }
 
+# No incremental caches for the workspace's crates: a whole run compiles them once, and
+# without them iep-geom's optimised library and unit tests build in 52 and 70 s, not 62 and 85
+# (CARGO_INCREMENTAL=1 keeps them).
+export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
+
 step "set-up"
 scripts/setup.sh
 # Mesa's software Vulkan driver wants a private runtime folder (the window tests make their own).
