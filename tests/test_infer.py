@@ -524,35 +524,31 @@ def test_a_folder_transfer_killed_at_random_moments_resumes_with_skip_existing(
 
 
 def test_broken_model_files_are_typed_errors_never_crashes(fixtures: Path, tmp_path: Path) -> None:
-    """`iep info` (Model::load) on the model truncated at every 64th of its length, with bytes
-    flipped, on a TorchScript module without the contract, a state dict, an empty file and a
-    folder: each exits 1 with the file named; none dies of a signal (an abort or a segfault
-    of libtorch would)."""
+    """`iep info` on broken model files (the model cut in half, with 121 bytes flipped, a
+    TorchScript module without the contract, a state dict, an empty file, a folder): each
+    exits 1 with the file named; none dies of a signal (an abort or a segfault of libtorch
+    would). Every 64th truncation and 16 flip counts are iep-infer's own test of Model::load
+    (crates/iep-infer/tests/model.rs), in one process: here, that the command line reports
+    them."""
     import random
 
     model = (fixtures / "model.pt").read_bytes()
-    cases: dict[str, Path] = {}
-    for k in range(64):
-        cases[f"truncated {k}/64"] = tmp_path / f"truncated_{k}.pt"
-        cases[f"truncated {k}/64"].write_bytes(model[: len(model) * k // 64])
-    rng = random.Random(0)
-    for k in range(16):
-        flipped = bytearray(model)
-        for _ in range(1 + k * 8):
-            flipped[rng.randrange(len(flipped))] ^= 0xFF
-        cases[f"flipped {k}"] = tmp_path / f"flipped_{k}.pt"
-        cases[f"flipped {k}"].write_bytes(bytes(flipped))
+    cases = {
+        name: tmp_path / f"{name}.pt" for name in ("half", "flipped", "other", "state", "empty")
+    }
+    cases["half"].write_bytes(model[: len(model) // 2])
+    rng, flipped = random.Random(0), bytearray(model)
+    for _ in range(121):
+        flipped[rng.randrange(len(flipped))] ^= 0xFF
+    cases["flipped"].write_bytes(bytes(flipped))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)
-        cases["another module"] = tmp_path / "other.pt"
-        torch.jit.save(torch.jit.script(torch.nn.Linear(3, 3)), str(cases["another module"]))
-    cases["state dict"] = tmp_path / "state.pt"
-    torch.save(torch.nn.Linear(3, 3).state_dict(), cases["state dict"])
-    cases["empty"] = tmp_path / "empty.pt"
+        torch.jit.save(torch.jit.script(torch.nn.Linear(3, 3)), str(cases["other"]))
+    torch.save(torch.nn.Linear(3, 3).state_dict(), cases["state"])
     cases["empty"].write_bytes(b"")
     cases["folder"] = tmp_path / "folder.pt"
     cases["folder"].mkdir()
-    binary, loaded = executable("iep"), []
+    binary = executable("iep")
 
     def info(path: Path) -> subprocess.CompletedProcess:
         return subprocess.run([binary, "info", str(path)], capture_output=True, text=True)
@@ -562,12 +558,8 @@ def test_broken_model_files_are_typed_errors_never_crashes(fixtures: Path, tmp_p
         runs = dict(zip(cases, pool.map(info, cases.values()), strict=True))
     for what, path in cases.items():
         run = runs[what]
-        assert run.returncode in (0, 1), f"{what}: exit {run.returncode}\n{run.stderr[-2000:]}"
-        if run.returncode == 0:  # a flip that landed where nothing is read
-            loaded.append(what)
-            continue
+        assert run.returncode == 1, f"{what}: exit {run.returncode}\n{run.stderr[-2000:]}"
         assert str(path) in run.stderr and "panicked" not in run.stderr, (what, run.stderr[-2000:])
-    assert len(loaded) <= 8, loaded  # almost every corruption is noticed
 
 
 def test_python_transfer_is_the_pipeline_iep_transfer_runs(

@@ -8,6 +8,7 @@
 - ``no_contract.pt``: a TorchScript module with ``forward`` alone.
 - ``format99.pt``: the contract's methods, metadata of format 99.
 - ``bad_output.pt``: ``encode_pose`` returns one value more than ``pose_dim``.
+- ``state_dict.pt``: a state dict saved with ``torch.save`` (weights, not a module).
 """
 
 import json
@@ -63,6 +64,7 @@ def main() -> None:
         torch.jit.save(torch.jit.script(wrong), str(out / "format99.pt"))
         long = LongCode(encoder, generator, 0.93, json.dumps(metadata))
         torch.jit.save(torch.jit.script(long), str(out / "bad_output.pt"))
+    torch.save(nn.Linear(3, 3).state_dict(), out / "state_dict.pt")
 
 
 if __name__ == "__main__":

@@ -199,6 +199,49 @@ fn a_wrong_output_shape_is_refused() {
     assert!(err.to_string().contains(&found), "{err}");
 }
 
+/// The model truncated at every 64th of its length, with bytes flipped (16 files, 1 to 121
+/// flips), a state dict, an empty file and a folder: each load is a typed error naming the
+/// file, or (a flip that lands where nothing is read) a model; no load panics or aborts.
+#[test]
+fn every_broken_model_file_is_an_error_naming_it() {
+    use rand::{RngExt, SeedableRng};
+    let model = std::fs::read(fixtures().join("model.pt")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut cases = vec![
+        fixtures().join("state_dict.pt"),
+        dir.path().join("folder.pt"),
+    ];
+    std::fs::create_dir(&cases[1]).unwrap();
+    for k in 0..64 {
+        let path = dir.path().join(format!("truncated_{k}.pt"));
+        std::fs::write(&path, &model[..model.len() * k / 64]).unwrap();
+        cases.push(path);
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    for k in 0..16 {
+        let mut flipped = model.clone();
+        for _ in 0..1 + k * 8 {
+            flipped[rng.random_range(0..model.len())] ^= 0xFF;
+        }
+        let path = dir.path().join(format!("flipped_{k}.pt"));
+        std::fs::write(&path, flipped).unwrap();
+        cases.push(path);
+    }
+    let mut loaded = Vec::new();
+    for path in &cases {
+        match Model::load(path, Device::Cpu) {
+            Ok(_) => loaded.push(path.clone()),
+            Err(err) => {
+                let shown = path.display().to_string();
+                assert!(err.to_string().contains(&shown), "{shown}: {err}");
+            }
+        }
+    }
+    // Truncations 0..64 include the empty file; almost every corruption is noticed.
+    assert!(loaded.len() <= 8, "{loaded:?}");
+    assert!(!loaded.iter().any(|p| p.ends_with("truncated_0.pt")));
+}
+
 /// Inputs at the edges of what a mesh can be: one triangle, a single vertex (one degenerate
 /// face), a pose source of another vertex count, and a shape of 200,000 vertices (far above
 /// any training set). Each is a finite result with the shape source's vertex count and faces,
