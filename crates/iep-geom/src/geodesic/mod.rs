@@ -520,6 +520,18 @@ mod tests {
         }
     }
 
+    /// A matrix large enough for the huge-page hint (26 MB) holds the same rows as Dijkstra.
+    #[test]
+    fn a_large_all_pairs_matrix_agrees_with_single_sources() {
+        let graph = GeodesicGraph::new(&primitives::icosphere(4), Connectivity::Edges);
+        let all = graph.all_pairs(1 << 30).unwrap();
+        assert_eq!(all.size(), 2562);
+        for source in [0, 1000, 2561] {
+            let row = graph.single_source(source).unwrap();
+            assert_eq!(all.row(source as usize), &row[..], "row {source}");
+        }
+    }
+
     #[test]
     fn disconnected_meshes_give_infinity_and_patch_too_large() {
         // Two separate triangles.

@@ -110,10 +110,9 @@ pub(super) fn all_pairs(graphs: &[&Csr]) -> Vec<DistanceMatrix> {
             let n = g.vertex_count();
             // Zeroed, not filled: the zero pages come from the allocator untouched, and the
             // batches write every row (a fill first took 8 % of an all-pairs run).
-            DistanceMatrix {
-                size: n,
-                data: vec![0.0; n * n],
-            }
+            let data = vec![0.0; n * n];
+            advise_huge_pages(&data);
+            DistanceMatrix { size: n, data }
         })
         .collect();
     let rows: Vec<&mut [f32]> = matrices
@@ -127,6 +126,29 @@ pub(super) fn all_pairs(graphs: &[&Csr]) -> Vec<DistanceMatrix> {
         }
     });
     matrices
+}
+
+/// Asks Linux to back a large matrix with 2 MB pages: a 6,890-vertex all-pairs matrix is 190 MB,
+/// whose 46,000 first touches of 4 kB pages took a tenth of the run (254 ms against 284 with
+/// the hint, `cargo bench -p iep-geom --bench geodesic_cost -- all_pairs`). Only a hint: where
+/// transparent huge pages are off, nothing changes.
+fn advise_huge_pages(data: &[f32]) {
+    #[cfg(target_os = "linux")]
+    {
+        const PAGE: usize = 4096;
+        let bytes = size_of_val(data);
+        if bytes < 1 << 22 {
+            return; // a patch's matrix: too small for a huge page
+        }
+        let start = data.as_ptr() as usize;
+        let first = start.next_multiple_of(PAGE);
+        let length = (start + bytes - first) / PAGE * PAGE;
+        // SAFETY: madvise only reads its arguments; the range is whole pages inside `data`'s
+        // own allocation, and MADV_HUGEPAGE changes how they are backed, not their contents.
+        unsafe { libc::madvise(first as *mut libc::c_void, length, libc::MADV_HUGEPAGE) };
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = data;
 }
 
 /// A graph renumbered in onion order for sweeping.
