@@ -533,19 +533,15 @@ def test_broken_model_files_are_typed_errors_never_crashes(fixtures: Path, tmp_p
     import random
 
     model = (fixtures / "model.pt").read_bytes()
-    cases = {
-        name: tmp_path / f"{name}.pt" for name in ("half", "flipped", "other", "state", "empty")
-    }
+    cases = {name: tmp_path / f"{name}.pt" for name in ("half", "flipped", "empty")}
     cases["half"].write_bytes(model[: len(model) // 2])
     rng, flipped = random.Random(0), bytearray(model)
     for _ in range(121):
         flipped[rng.randrange(len(flipped))] ^= 0xFF
     cases["flipped"].write_bytes(bytes(flipped))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FutureWarning)
-        torch.jit.save(torch.jit.script(torch.nn.Linear(3, 3)), str(cases["other"]))
-    torch.save(torch.nn.Linear(3, 3).state_dict(), cases["state"])
     cases["empty"].write_bytes(b"")
+    cases["other"] = fixtures / "no_contract.pt"
+    cases["state"] = fixtures / "state_dict.pt"
     cases["folder"] = tmp_path / "folder.pt"
     cases["folder"].mkdir()
     binary = executable("iep")
