@@ -5,7 +5,7 @@
 //!
 //! Single-source searches, patches and the incidence matrix run Dijkstra
 //! (`geodesic/dijkstra.rs`); dense all-pairs and the path trees run label-correcting sweeps over
-//! 32 sources at a time (`geodesic/sweep.rs`), several times faster for the same exact
+//! 64 sources at a time (`geodesic/sweep.rs`), several times faster for the same exact
 //! distances. A graph's links are shared between poses of one topology
 //! ([`GeodesicGraph::with_positions`]), and [`regional_batch`] and [`PathTrees::regional`]
 //! take several poses in one parallel call.

@@ -10,16 +10,21 @@
 //! [`LANES`] sources at once and vectorises. On the bundled body it computes a 300-vertex
 //! patch about 7× faster than one Dijkstra per source, and global all-pairs about 5× faster
 //! (docs/BENCHMARKS.md). Shortest paths on a mesh are nearly straight, so a batch converges in
-//! 5–8 double passes. 32 lanes measured faster than 16 (regional 14 %, all pairs 7 %) and
-//! than 64; a pass over the converged labels finds each vertex's parent for the path trees.
+//! 5–8 double passes. The relaxing pass and the parent pass are compiled for AVX-512 and AVX2
+//! beside the baseline and picked at run time (the `multiversion` crate). With AVX-512, 64
+//! lanes measured fastest, in one run of the three builds taking turns: the regional step 1.5
+//! ms against 1.9 at 32 and 2.2 at 16, all pairs 152 ms against 164, and 128 no faster (with
+//! SSE2 alone, 32 had beaten 16 and 64). A pass over the converged labels finds each vertex's
+//! parent for the path trees.
 
+use multiversion::multiversion;
 use rayon::prelude::*;
 
 use super::DistanceMatrix;
 use super::dijkstra::{Csr, Dijkstra, NO_PARENT};
 
 /// Sources per batch.
-pub(super) const LANES: usize = 32;
+pub(super) const LANES: usize = 64;
 
 /// The converged sweep of one batch: the distances (and, if asked for, the parents) of up to
 /// [`LANES`] consecutive sources of one graph.
@@ -87,7 +92,7 @@ pub(super) fn each_batch<T: Send>(
             let sources: Vec<u32> = (first as u32..(first + LANES).min(n) as u32).collect();
             let labels = sweep.distances(&sources);
             let parents = if with_parents {
-                sweep.parents(&labels)
+                parents(sweep, &labels)
             } else {
                 Vec::new()
             };
@@ -217,91 +222,96 @@ impl SweepGraph {
             }
         }
         loop {
-            let forward = self.sweep(&mut labels, &mut dirty, 0..n);
-            let backward = self.sweep(&mut labels, &mut dirty, (0..n).rev());
+            let forward = sweep(self, &mut labels, &mut dirty, 0..n);
+            let backward = sweep(self, &mut labels, &mut dirty, (0..n).rev());
             if !forward && !backward {
                 return labels;
             }
         }
     }
+}
 
-    /// For each position and lane, the original CSR entry of a link to a neighbour whose
-    /// converged label plus the link equals the position's own (through a zero-length link,
-    /// only a neighbour earlier in the sweep order, so that no two hang from each other).
-    fn parents(&self, labels: &[[f32; LANES]]) -> Vec<[u32; LANES]> {
-        let mut parents = Vec::with_capacity(labels.len());
-        for (p, &mine) in labels.iter().enumerate() {
-            // Local arrays, so that the lanes vectorise.
-            let mut best = [NO_PARENT; LANES];
-            let range = self.range(p);
-            for ((&q, &w), &slot) in self.targets[range.clone()]
-                .iter()
-                .zip(&self.weights[range.clone()])
-                .zip(&self.slots[range])
-            {
-                if w == 0.0 && q as usize > p {
-                    continue;
-                }
-                let via = &labels[q as usize];
-                for lane in 0..LANES {
-                    best[lane] = if via[lane] + w == mine[lane] {
-                        slot
-                    } else {
-                        best[lane]
-                    };
-                }
-            }
-            // An unreached vertex's infinite label is "tight" with every unreached neighbour.
-            for lane in 0..LANES {
-                if mine[lane] == f32::INFINITY {
-                    best[lane] = NO_PARENT;
-                }
-            }
-            parents.push(best);
-        }
-        parents
-    }
-
-    /// One Gauss–Seidel pass in `order` over the dirty vertices: each label becomes the
-    /// minimum over its neighbours of their label plus the link. Returns whether any fell.
-    fn sweep(
-        &self,
-        labels: &mut [[f32; LANES]],
-        dirty: &mut [bool],
-        order: impl Iterator<Item = usize>,
-    ) -> bool {
-        let mut any = false;
-        for p in order {
-            if !std::mem::replace(&mut dirty[p], false) {
+/// For each position and lane, the original CSR entry of a link to a neighbour whose
+/// converged label plus the link equals the position's own (through a zero-length link,
+/// only a neighbour earlier in the sweep order, so that no two hang from each other).
+/// Compiled for the same targets as [`sweep`].
+#[multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
+fn parents(graph: &SweepGraph, labels: &[[f32; LANES]]) -> Vec<[u32; LANES]> {
+    let mut parents = Vec::with_capacity(labels.len());
+    for (p, &mine) in labels.iter().enumerate() {
+        // Local arrays, so that the lanes vectorise.
+        let mut best = [NO_PARENT; LANES];
+        let range = graph.range(p);
+        for ((&q, &w), &slot) in graph.targets[range.clone()]
+            .iter()
+            .zip(&graph.weights[range.clone()])
+            .zip(&graph.slots[range])
+        {
+            if w == 0.0 && q as usize > p {
                 continue;
             }
-            let range = self.range(p);
-            let mut best = labels[p];
-            for (&q, &w) in self.targets[range.clone()]
-                .iter()
-                .zip(&self.weights[range.clone()])
-            {
-                let via = labels[q as usize];
-                for lane in 0..LANES {
-                    let candidate = via[lane] + w;
-                    // A select, not `f32::min`, so that it compiles to one `minps`.
-                    best[lane] = if candidate < best[lane] {
-                        candidate
-                    } else {
-                        best[lane]
-                    };
-                }
-            }
-            let old = labels[p];
-            let fell = (0..LANES).fold(false, |fell, lane| fell | (best[lane] < old[lane]));
-            if fell {
-                labels[p] = best;
-                any = true;
-                for &q in &self.targets[range] {
-                    dirty[q as usize] = true;
-                }
+            let via = &labels[q as usize];
+            for lane in 0..LANES {
+                best[lane] = if via[lane] + w == mine[lane] {
+                    slot
+                } else {
+                    best[lane]
+                };
             }
         }
-        any
+        // An unreached vertex's infinite label is "tight" with every unreached neighbour.
+        for lane in 0..LANES {
+            if mine[lane] == f32::INFINITY {
+                best[lane] = NO_PARENT;
+            }
+        }
+        parents.push(best);
     }
+    parents
+}
+
+/// One Gauss–Seidel pass in `order` over the dirty vertices: each label becomes the
+/// minimum over its neighbours of their label plus the link. Returns whether any fell.
+/// Compiled three times and picked once at run time: the [`LANES`] labels of a vertex
+/// are four AVX-512 or eight AVX2 registers, against sixteen SSE2 ones in the baseline.
+#[multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
+fn sweep(
+    graph: &SweepGraph,
+    labels: &mut [[f32; LANES]],
+    dirty: &mut [bool],
+    order: impl Iterator<Item = usize>,
+) -> bool {
+    let mut any = false;
+    for p in order {
+        if !std::mem::replace(&mut dirty[p], false) {
+            continue;
+        }
+        let range = graph.range(p);
+        let mut best = labels[p];
+        for (&q, &w) in graph.targets[range.clone()]
+            .iter()
+            .zip(&graph.weights[range.clone()])
+        {
+            let via = labels[q as usize];
+            for lane in 0..LANES {
+                let candidate = via[lane] + w;
+                // A select, not `f32::min`, so that it compiles to one `minps`.
+                best[lane] = if candidate < best[lane] {
+                    candidate
+                } else {
+                    best[lane]
+                };
+            }
+        }
+        let old = labels[p];
+        let fell = (0..LANES).fold(false, |fell, lane| fell | (best[lane] < old[lane]));
+        if fell {
+            labels[p] = best;
+            any = true;
+            for &q in &graph.targets[range] {
+                dirty[q as usize] = true;
+            }
+        }
+    }
+    any
 }
