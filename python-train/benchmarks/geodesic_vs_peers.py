@@ -14,6 +14,7 @@ connectivity's mean relative error against exact polyhedral geodesics (potpourri
 edge-flip solver) on pairs inside the top-ranked patches and on random pairs over the body.
 
     .venv/bin/python python-train/benchmarks/geodesic_vs_peers.py [--repeats 15] [--json out]
+        [--keep-freed-memory]
 """
 
 from __future__ import annotations
@@ -202,7 +203,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--json", type=Path, help="also write both tables here")
+    parser.add_argument(
+        "--keep-freed-memory",
+        action="store_true",
+        help="keep freed memory in the process first, as the trainer does "
+        "(iep_geom.keep_freed_memory: for both sides)",
+    )
     args = parser.parse_args()
+    if args.keep_freed_memory:
+        iep_geom.keep_freed_memory()
     v, f = iep_geom.load_mesh(BODY)
     cost = cost_table(v, f, args.repeats)
     accuracy = accuracy_table(v, f, args.repeats)

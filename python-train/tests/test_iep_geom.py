@@ -1,6 +1,9 @@
 """The iep_geom binding: every function against closed-form cases and independent scipy/numpy
 computations (which would catch a wrong binding as well as wrong Rust)."""
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import iep_geom
@@ -512,3 +515,36 @@ def test_registration_fits_onto_a_mesh_or_points_and_refuses_bad_options() -> No
         iep_geom.Registration(flat, faces, rounds=0)
     with pytest.raises(ValueError, match="vertices"):
         registration.fit(flat[:-1], folded, faces)
+
+
+def test_keeping_freed_memory_stops_the_page_faults_of_repeated_regional_calls() -> None:
+    # In a fresh process each, since the setting is for the whole process and for good.
+    script = """
+import resource, sys, iep_geom
+if sys.argv[1] == "keep":
+    iep_geom.keep_freed_memory()
+v, f = iep_geom.load_mesh(sys.argv[2])
+graph = iep_geom.GeodesicGraph(v, f)
+seeds = iep_geom.top_n(graph.distortion_ranking(), 4)
+for _ in range(5):
+    graph.patch_geodesics(seeds, 300)
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(50):
+    graph.patch_geodesics(seeds, 300)
+print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 50)
+"""
+    body = str(REPO / "assets" / "body_6890.obj")
+    faults = {}
+    for mode in ["default", "keep"]:
+        out = subprocess.run(
+            [sys.executable, "-c", script, mode, body],
+            capture_output=True,
+            text=True,
+            check=True,
+            env={k: v for k, v in os.environ.items() if not k.startswith(("MALLOC_", "GLIBC_"))},
+        )
+        faults[mode] = float(out.stdout)
+    # Four fresh 300 × 300 float32 matrices a call are 352 pages: with glibc's defaults most
+    # are faulted in anew every call; kept, the freed ones are reused.
+    assert faults["default"] > 50, faults
+    assert faults["keep"] < 5, faults

@@ -191,6 +191,16 @@ pub(crate) fn distortion_ranking_pair<'py>(
     Ok(Array1::from_vec(scores).into_pyarray(py))
 }
 
+/// keep_freed_memory() -> None: tells glibc's allocator to keep freed memory in the process
+/// (for the whole process, torch's buffers too, and for good), so that repeated calls reuse
+/// their buffers instead of faulting fresh pages in: about 230 page faults a regional call with
+/// glibc's defaults, half of its time on this project's VM. The `iep` binary and the viewer
+/// make the same setting at start.
+#[pyfunction]
+pub(crate) fn keep_freed_memory() {
+    iep_geom::keep_freed_memory();
+}
+
 /// top_n(scores, n) -> int64[n]: the highest-scoring indices, highest first.
 #[pyfunction]
 pub(crate) fn top_n<'py>(

@@ -63,6 +63,7 @@ fn iep_geom_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(functions::distortion_ranking, m)?)?;
     m.add_function(wrap_pyfunction!(functions::distortion_ranking_pair, m)?)?;
     m.add_function(wrap_pyfunction!(functions::top_n, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::keep_freed_memory, m)?)?;
     m.add_function(wrap_pyfunction!(functions::edges, m)?)?;
     m.add_function(wrap_pyfunction!(geodesic::dijkstra, m)?)?;
     m.add_function(wrap_pyfunction!(geodesic::patch, m)?)?;

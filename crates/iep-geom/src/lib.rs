@@ -24,6 +24,7 @@
 //! assert_eq!(patches[0].distances.size(), 100);
 //! ```
 
+mod allocator;
 pub mod arap;
 pub mod error;
 pub mod frame;
@@ -44,6 +45,7 @@ pub mod surface;
 pub mod topology;
 pub mod units;
 
+pub use allocator::keep_freed_memory;
 pub use arap::{Arap, Constraints, ShapeTransfer, TransferOptions, correspondence_transfer};
 pub use error::{GeomError, MeshProblem, Result};
 pub use frame::{Axes, Axis, Frame};

@@ -40,7 +40,7 @@ struct PythonPeer {
 }
 
 impl PythonPeer {
-    /// With `tuned`, glibc keeps freed memory as [`iep_infer::keep_freed_memory`] makes it.
+    /// With `tuned`, glibc keeps freed memory as [`iep_geom::keep_freed_memory`] makes it.
     fn start(model: &Path, tuned: bool) -> Self {
         let script = format!(
             r#"
@@ -124,7 +124,7 @@ fn main() {
     let mut times: [Vec<f64>; 4] = Default::default();
     for phase in 0..2 {
         if phase == 1 {
-            iep_infer::keep_freed_memory();
+            iep_geom::keep_freed_memory();
         }
         time_rust(&model, &pose, &shape, CALLS);
         for _ in 0..ROUNDS {

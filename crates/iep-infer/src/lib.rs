@@ -19,7 +19,6 @@
 //! assert_eq!(Device::Cpu.to_string(), "cpu");
 //! ```
 
-mod allocator;
 mod assets;
 mod batch;
 mod device;
@@ -30,7 +29,6 @@ mod pipeline;
 mod pose;
 mod source;
 
-pub use allocator::keep_freed_memory;
 pub use assets::bundled;
 pub use batch::{Batch, Job, Written};
 pub use device::Device;

@@ -152,7 +152,7 @@ fn parse_map(s: &str) -> Result<(Role, ColourMap), String> {
 }
 
 fn main() -> Result<()> {
-    iep_infer::keep_freed_memory();
+    iep_geom::keep_freed_memory();
     let cli = Cli::parse();
     cli.axes().check().context("--up and --front")?;
     // With --motion the one mesh named is the shape source.

@@ -30,7 +30,7 @@ mod args;
 
 fn main() -> Result<()> {
     let command = Cli::parse().command;
-    iep_infer::keep_freed_memory();
+    iep_geom::keep_freed_memory();
     match command {
         Command::Info {
             model,
