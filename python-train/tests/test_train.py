@@ -25,6 +25,7 @@ from conftest import REPO, TINY, config_file
 
 import iep_train.train as train_module
 from iep_train.config import TrainConfig
+from iep_train.data.batches import at
 from iep_train.data.layouts import DataSpec
 from iep_train.distributed import Distributed
 from iep_train.export import export_run
@@ -115,6 +116,49 @@ def test_the_teacher_targets_are_the_correspondence_transfer_and_codes_see_shuff
     rows = {tuple(v) for v in pose[0].numpy().round(6)}
     assert all(tuple(v) in rows for v in first.numpy().round(6))
     assert not torch.equal(first, pose[0, : first.shape[0]])
+
+
+def test_resampled_sources_lie_on_the_surface_and_carry_the_teacher_targets_exactly(
+    synth_set: Path, tmp_path: Path
+) -> None:
+    config = replace(TINY, teacher=True, use_gan=False, use_geodesic=False, resample=True)
+    config = replace(config, resample_points=(50, 400))
+    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
+    pose, shape, _ = trainer.batches.draw()
+    faces = trainer.batches.faces
+    draws = [trainer.batches.surface_samples(50, 400) for _ in range(6)]
+    assert all(50 <= len(c) <= 400 for c, _ in draws)
+    assert len({len(c) for c, _ in draws}) > 1  # the count varies
+    corners, weights = draws[0]
+    # Each point is a convex combination of the corners of one face of the topology.
+    assert {tuple(c) for c in corners.tolist()} <= {tuple(t) for t in faces.tolist()}
+    assert (weights >= 0).all() and torch.allclose(weights.sum(dim=1), torch.ones(len(weights)))
+    points = at(shape, draws[0])
+    b = shape[0].numpy()
+    expected = (b[corners.numpy()] * weights.numpy()[:, :, None]).sum(axis=1)
+    np.testing.assert_allclose(points[0].numpy(), expected, atol=1e-6)
+    # A per-vertex quantity carries over exactly: the samples of an affine map of b are the
+    # same map of b's samples (so the teacher's targets stay exact at the samples).
+    matrix = torch.tensor([[0.5, 0.1, 0.0], [0.0, 2.0, 0.3], [0.2, 0.0, 1.0]])
+    offset = torch.tensor([0.1, -0.2, 0.3])
+    torch.testing.assert_close(at(shape @ matrix.T + offset, draws[0]), points @ matrix.T + offset)
+    # The density varies: the mean of 5,000 samples moves from draw to draw (by about 0.1
+    # along the body here) where uniform draws' would move by about 0.005.
+    dense = [trainer.batches.surface_samples(5000, 5000) for _ in range(8)]
+    means = torch.stack([at(shape, d)[0].mean(dim=0) for d in dense])
+    assert means.std(dim=0).max() > 0.03, means
+    # What E sees is samples, not the vertices; and the teacher is learnt from them.
+    seen = trainer.teacher_pose_sources(pose)
+    assert seen.shape[1] != pose.shape[1] or not torch.equal(seen, pose)
+    config = replace(config, stages=(40, 0, 0), lr=1e-3)
+    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
+    taught = []
+    for _ in range(40):
+        taught.append(trainer.step()["teacher"])
+        trainer.iteration += 1
+    assert np.mean(taught[-5:]) < 0.5 * np.mean(taught[:5]), taught
+    with pytest.raises(ValueError, match="resample needs the teacher"):
+        replace(TINY, resample=True)
 
 
 @pytest.mark.parametrize("term", ["teacher", "self_supervision"])

@@ -64,6 +64,11 @@ class TrainConfig:
     #: The geometric teacher: the correspondence transfer of each pair as a pseudo-target, and
     #: pose codes from shuffled subsets of the pose source's vertices (needs no labels).
     teacher: bool = False
+    #: With the teacher: E's pose sources and G's shape sources as random surface samples of
+    #: varying density and count (``resample_points`` apart), the teacher's targets carried to
+    #: the shape samples by the same barycentric weights, instead of the topology's vertices.
+    resample: bool = False
+    resample_points: tuple[int, int] = (1_000, 10_000)
     #: The ARAP self-supervision: G(E(x), swung(x)) = x, with x's extremities swung by ARAP
     #: (:mod:`iep_train.self_supervision`; needs no labels).
     self_supervision: bool = False
@@ -72,6 +77,17 @@ class TrainConfig:
     checkpoint_every: int = 500
     log_every: int = 10
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.resample and not (self.teacher and not self.use_gan and not self.use_geodesic):
+            raise ValueError(
+                "resample needs the teacher without the GAN and the intrinsic loss (--teacher "
+                "--no-gan --no-geodesic): the discriminators and the geodesics need the "
+                "topology's vertices"
+            )
+        low, high = self.resample_points
+        if not 3 <= low <= high:
+            raise ValueError(f"resample_points {self.resample_points}: expected 3 ≤ low ≤ high")
 
     @property
     def iterations(self) -> int:
@@ -94,7 +110,7 @@ class TrainConfig:
         data = dict(data)
         if "weights" in data:
             data["weights"] = LossWeights(**data["weights"])
-        for key in ("stages", "betas"):
+        for key in ("stages", "betas", "resample_points"):
             if key in data:
                 data[key] = tuple(data[key])
         return cls(**data)
@@ -181,6 +197,12 @@ def parse_args(argv: list[str] | None, description: str) -> argparse.Namespace:
         help="the geometric teacher: the correspondence transfer of each pair as its target",
     )
     parser.add_argument(
+        "--resample",
+        action="store_true",
+        help="with --teacher: pose and shape sources as random surface samples (1,000-10,000 "
+        "points of varying density), not the topology's vertices",
+    )
+    parser.add_argument(
         "--self-supervision",
         action="store_true",
         help="the ARAP self-supervision: G(E(x), x with its extremities swung) = x",
@@ -225,6 +247,7 @@ def configure(args: argparse.Namespace) -> tuple[TrainConfig, DataSpec, Path | N
             "use_dlap": False if args.no_dlap else None,
             "use_gan": False if args.no_gan else None,
             "teacher": args.teacher or None,
+            "resample": args.resample or None,
             "self_supervision": args.self_supervision or None,
             "use_geodesic": False if args.no_geodesic else None,
             "adaptive_seeds": False if args.random_seeds else None,

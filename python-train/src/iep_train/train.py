@@ -16,10 +16,13 @@ the ground-truth pair ``y``), the one path that reads labels; its runs say so in
 one topology, so the correspondence transfer ``T(x¹, x²)`` (``iep_geom``) of each random pair
 is a pseudo-target, ``‖G(E(x¹′), x²) − T(x¹, x²)‖²``, with ``x¹′`` the pose source's vertices
 in a random order and a random subset of them (half to all), so that the pose code never
-leans on the vertex order. ``--self-supervision`` adds ``‖G(E(x), swung(x)) − x‖²``, with
-``swung(x)`` x's extremities turned by ARAP (:mod:`iep_train.self_supervision`), no label
-either. ``--no-gan`` drops both discriminators and their terms. D_Lap judges 60 Poisson-disk
-points over the whole smoothed mesh (``--dlap-patches``: four local patches instead).
+leans on the vertex order; with ``--resample``, E's pose sources and G's shape sources are
+random surface samples instead (1,000–10,000 points of varying density), the teacher's
+targets carried to G's samples by the same barycentric weights. ``--self-supervision`` adds
+``‖G(E(x), swung(x)) − x‖²``, with ``swung(x)`` x's extremities turned by ARAP
+(:mod:`iep_train.self_supervision`), no label either. ``--no-gan`` drops both discriminators
+and their terms. D_Lap judges 60 Poisson-disk points over the whole smoothed mesh
+(``--dlap-patches``: four local patches instead).
 
 A run folder holds ``config.json`` (the full config, written at the start), ``checkpoint.pt``
 (written atomically every ``checkpoint_every`` iterations, at the end and on Ctrl-C or
@@ -46,7 +49,7 @@ from iep_train import losses
 from iep_train.atomic import atomic_path
 from iep_train.config import TrainConfig, configure, parse_args, write_config
 from iep_train.data import bounding_box_centre
-from iep_train.data.batches import Batches
+from iep_train.data.batches import Batches, at
 from iep_train.data.layouts import DataSpec
 from iep_train.distributed import Distributed
 from iep_train.model import CONFIGS, Networks
@@ -215,15 +218,20 @@ class Trainer:
     def generator_step(self, step: Step) -> dict[str, float]:
         n, c, w = self.nets, self.config, self.config.weights
         pose, shape, stage, sample, refs = step.pose, step.shape, step.stage, step.sample, step.refs
-        code = n.encoder(self.batches.shuffled_subset(pose) if c.teacher else pose)
+        code = n.encoder(self.teacher_pose_sources(pose) if c.teacher else pose)
         rec = n.generator(code, pose)
         terms = {"rec": losses.reconstruction_loss(rec, pose)}
         if c.use_gan:
             terms["gan_rec"] = losses.generator_gan_loss(n.discriminator(rec))
-        swap = n.generator(code, shape) if stage >= 2 or c.teacher else None
+        # With resampling, G re-poses random surface samples of the shape sources.
+        where = self.batches.surface_samples(*c.resample_points) if c.resample else None
+        swap_shape = shape if where is None else at(shape, where)
+        swap = n.generator(code, swap_shape) if stage >= 2 or c.teacher else None
         if c.teacher:
             with self.profile.part("teacher targets (iep_geom)"):
                 targets = self.teacher_targets(pose, shape)
+            if where is not None:
+                targets = at(targets, where)
             terms["teacher"] = losses.reconstruction_loss(swap, targets)
         if c.self_supervision:
             with self.profile.part("swung pose sources (iep_geom)"):
@@ -242,6 +250,13 @@ class Trainer:
         loss = sum(getattr(w, k) * v for k, v in terms.items())
         self._generator_update(loss)
         return {k: v.item() for k, v in terms.items()}
+
+    def teacher_pose_sources(self, pose: Tensor) -> Tensor:
+        """What E sees of the pose sources under the teacher: random surface samples with
+        ``resample``, else their vertices in a random order, a random half to all of them."""
+        if self.config.resample:
+            return at(pose, self.batches.surface_samples(*self.config.resample_points))
+        return self.batches.shuffled_subset(pose)
 
     def teacher_targets(self, pose: Tensor, shape: Tensor) -> Tensor:
         """The correspondence transfer of each pair, centred on its bounding box (the frame G

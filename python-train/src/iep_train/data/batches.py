@@ -55,6 +55,30 @@ class Batches:
         keep = int(self.rng.integers(n // 2, n + 1))
         return pose[:, torch.from_numpy(self.rng.permutation(n)[:keep]).to(pose.device)]
 
+    def surface_samples(self, low: int, high: int) -> tuple[Tensor, Tensor]:
+        """A random point set on the training topology's surface, for every mesh of a batch at
+        once: between ``low`` and ``high`` points, each a face and barycentric weights, drawn
+        with a density that varies across the body (the faces' areas on the first training mesh
+        times ``exp(σ ⟨u, centroid⟩)`` for a random direction ``u`` and ``σ`` in [0, 2]). Returns
+        the corner vertices ``int64[m, 3]`` and weights ``float32[m, 3]`` for :func:`at`."""
+        v, f = self.meshes[0].cpu().numpy().astype(np.float64), self.faces
+        corners = v[f]
+        area = np.linalg.norm(
+            np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1
+        )
+        u = self.rng.normal(size=3)
+        tilt = self.rng.uniform(0, 2) * corners.mean(axis=1) @ (u / np.linalg.norm(u))
+        weight = area * np.exp(tilt - tilt.max())
+        count = int(self.rng.integers(low, high + 1))
+        chosen = self.rng.choice(len(f), count, p=weight / weight.sum())
+        r1, r2 = np.sqrt(self.rng.random(count)), self.rng.random(count)
+        bary = np.stack([1 - r1, r1 * (1 - r2), r1 * r2], axis=1)
+        device = self.meshes.device
+        return (
+            torch.from_numpy(f[chosen].astype(np.int64)).to(device),
+            torch.from_numpy(bary.astype(np.float32)).to(device),
+        )
+
     def draw(self) -> tuple[Tensor, Tensor, Tensor | None]:
         """Pose sources, shape sources and (supervised only) ground truth ``[B, N, 3]``."""
         n = len(self.meshes)
@@ -69,3 +93,11 @@ class Batches:
             if target is not None:
                 a.append(i), b.append(j), y.append(target)
         return self.meshes[a], self.meshes[b], self.meshes[y]
+
+
+def at(vertices: Tensor, samples: tuple[Tensor, Tensor]) -> Tensor:
+    """Points ``[B, m, 3]`` of meshes ``[B, N, 3]`` at :meth:`Batches.surface_samples`: each a
+    barycentric combination of one face's corners (so any per-vertex quantity of the topology,
+    a teacher's target included, carries over exactly)."""
+    corners, weights = samples
+    return (vertices[:, corners] * weights[None, :, :, None]).sum(dim=2)
