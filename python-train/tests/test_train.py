@@ -147,23 +147,27 @@ def test_resampled_sources_lie_on_the_surface_and_carry_the_teacher_targets_exac
     dense = [trainer.batches.surface_samples(5000, 5000) for _ in range(8)]
     means = torch.stack([at(shape, d)[0].mean(dim=0) for d in dense])
     assert means.std(dim=0).max() > 0.03, means
-    # What E sees is samples, not the vertices; and the teacher is learnt from them.
+    # What E sees is samples, not the vertices (test_the_label_free_targets_are_learnt trains
+    # on them).
     seen = trainer.teacher_pose_sources(pose)
     assert seen.shape[1] != pose.shape[1] or not torch.equal(seen, pose)
-    config = replace(config, stages=(40, 0, 0), lr=1e-3)
-    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
-    taught = []
-    for _ in range(40):
-        taught.append(trainer.step()["teacher"])
-        trainer.iteration += 1
-    assert np.mean(taught[-5:]) < 0.5 * np.mean(taught[:5]), taught
     with pytest.raises(ValueError, match="resample needs the teacher"):
         replace(TINY, resample=True)
 
 
-@pytest.mark.parametrize("term", ["teacher", "self_supervision"])
-def test_the_label_free_targets_are_learnt(synth_set: Path, tmp_path: Path, term: str) -> None:
-    config = replace(TINY, stages=(40, 0, 0), lr=1e-3, use_gan=False, **{term: True})
+@pytest.mark.parametrize(
+    ("term", "options"),
+    [
+        ("teacher", {}),
+        ("teacher", {"resample": True, "use_geodesic": False}),
+        ("self_supervision", {}),
+    ],
+    ids=["teacher", "resampled_teacher", "self_supervision"],
+)
+def test_the_label_free_targets_are_learnt(
+    synth_set: Path, tmp_path: Path, term: str, options: dict
+) -> None:
+    config = replace(TINY, stages=(40, 0, 0), lr=1e-3, use_gan=False, **{term: True}, **options)
     trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
     taught = []
     for _ in range(40):
