@@ -206,7 +206,7 @@ def main() -> None:
     parser.add_argument(
         "--keep-freed-memory",
         action="store_true",
-        help="keep freed memory in the process first, as the trainer does "
+        help="keep freed memory in the process first, as the iep binary and the viewer do "
         "(iep_geom.keep_freed_memory: for both sides)",
     )
     args = parser.parse_args()

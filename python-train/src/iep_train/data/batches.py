@@ -39,6 +39,12 @@ class Batches:
         self.meshes_raw = np.stack([dataset.vertices(i) for i in range(len(dataset))])
         meshes, self.scale = normalise(self.meshes_raw)
         self.meshes = meshes.to(device)
+        # The first training mesh's face areas and centroids, the weights surface samples start
+        # from (the topology's, so computed once).
+        corners = meshes[0].numpy().astype(np.float64)[self.faces]
+        edges = corners[:, 1:] - corners[:, :1]
+        self.face_areas = np.linalg.norm(np.cross(edges[:, 0], edges[:, 1]), axis=1)
+        self.face_centroids = corners.mean(axis=1)
         self.rng = np.random.default_rng([config.seed, rank])
         self.batch_size = config.batch_size
         self.pairs: dict[tuple[int, str], int] = {}
@@ -61,14 +67,10 @@ class Batches:
         with a density that varies across the body (the faces' areas on the first training mesh
         times ``exp(σ ⟨u, centroid⟩)`` for a random direction ``u`` and ``σ`` in [0, 2]). Returns
         the corner vertices ``int64[m, 3]`` and weights ``float32[m, 3]`` for :func:`at`."""
-        v, f = self.meshes[0].cpu().numpy().astype(np.float64), self.faces
-        corners = v[f]
-        area = np.linalg.norm(
-            np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1
-        )
+        f = self.faces
         u = self.rng.normal(size=3)
-        tilt = self.rng.uniform(0, 2) * corners.mean(axis=1) @ (u / np.linalg.norm(u))
-        weight = area * np.exp(tilt - tilt.max())
+        tilt = self.rng.uniform(0, 2) * self.face_centroids @ (u / np.linalg.norm(u))
+        weight = self.face_areas * np.exp(tilt - tilt.max())
         count = int(self.rng.integers(low, high + 1))
         chosen = self.rng.choice(len(f), count, p=weight / weight.sum())
         r1, r2 = np.sqrt(self.rng.random(count)), self.rng.random(count)
