@@ -107,7 +107,7 @@ def test_the_teacher_targets_are_the_correspondence_transfer_and_codes_see_shuff
         # A target keeps b's edges better than the pose source does.
         edge = iep_geom.edge_length_error
         assert edge(t, b, faces) < edge(a, b, faces)
-    subsets = [trainer.batches.shuffled_subset(pose) for _ in range(4)]
+    subsets = [trainer.teacher_pose_sources(pose) for _ in range(4)]
     n = pose.shape[1]
     assert all(n // 2 <= s.shape[1] <= n for s in subsets)
     assert len({s.shape[1] for s in subsets}) > 1  # the size varies
@@ -155,14 +155,45 @@ def test_resampled_sources_lie_on_the_surface_and_carry_the_teacher_targets_exac
         replace(TINY, resample=True)
 
 
+def test_subsampled_sources_are_subsets_of_the_vertices_and_the_losses_read_the_same_ones(
+    synth_set: Path, tmp_path: Path
+) -> None:
+    config = replace(TINY, teacher=True, use_gan=False, use_geodesic=False, subsample=True)
+    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
+    pose, shape, _ = trainer.batches.draw()
+    n = pose.shape[1]
+    seen = [trainer.generator_points() for _ in range(6)]
+    sizes = [s(shape).shape[1] for s in seen]
+    assert all(n // 4 <= m <= n // 2 for m in sizes) and len(set(sizes)) > 1, sizes
+    # One subset for the batch and for every mesh G sees in the iteration: the k-th point of
+    # the shape sources, of the pose sources and of the teacher's targets is one vertex.
+    targets = trainer.teacher_targets(pose, shape)
+    keep = [torch.cdist(seen[0](shape)[i], shape[i]).argmin(dim=1) for i in range(len(shape))]
+    for i, vertices in enumerate(keep):
+        assert len(vertices.unique()) == len(vertices)  # distinct vertices
+        torch.testing.assert_close(seen[0](pose)[i], pose[i, vertices])
+        torch.testing.assert_close(seen[0](targets)[i], targets[i, vertices])
+    assert not torch.equal(keep[0], keep[0].sort().values)  # in a random order
+    # E reads its own quarter to half of the pose sources' vertices.
+    codes_seen = [trainer.teacher_pose_sources(pose).shape[1] for _ in range(6)]
+    assert all(n // 4 <= m <= n // 2 for m in codes_seen), codes_seen
+    with pytest.raises(ValueError, match="subsample needs the teacher"):
+        replace(TINY, subsample=True)
+    with pytest.raises(ValueError, match="pick one"):
+        replace(config, resample=True)
+    with pytest.raises(ValueError, match="subsample_fraction"):
+        replace(config, subsample_fraction=(0.5, 0.25))
+
+
 @pytest.mark.parametrize(
     ("term", "options"),
     [
         ("teacher", {}),
         ("teacher", {"resample": True, "use_geodesic": False}),
+        ("teacher", {"subsample": True, "use_geodesic": False}),
         ("self_supervision", {}),
     ],
-    ids=["teacher", "resampled_teacher", "self_supervision"],
+    ids=["teacher", "resampled_teacher", "subsampled_teacher", "self_supervision"],
 )
 def test_the_label_free_targets_are_learnt(
     synth_set: Path, tmp_path: Path, term: str, options: dict

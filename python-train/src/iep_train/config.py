@@ -69,6 +69,12 @@ class TrainConfig:
     #: the shape samples by the same barycentric weights, instead of the topology's vertices.
     resample: bool = False
     resample_points: tuple[int, int] = (1_000, 10_000)
+    #: With the teacher: G re-poses one random subset of the topology's vertices each
+    #: iteration (pose and shape sources alike; the losses read the same vertices), and E reads
+    #: its own; each subset's size a fraction of the vertices drawn from ``subsample_fraction``.
+    #: Every per-vertex cost of an iteration shrinks with it.
+    subsample: bool = False
+    subsample_fraction: tuple[float, float] = (0.25, 0.5)
     #: The ARAP self-supervision: G(E(x), swung(x)) = x, with x's extremities swung by ARAP
     #: (:mod:`iep_train.self_supervision`; needs no labels).
     self_supervision: bool = False
@@ -79,15 +85,25 @@ class TrainConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.resample and not (self.teacher and not self.use_gan and not self.use_geodesic):
-            raise ValueError(
-                "resample needs the teacher without the GAN and the intrinsic loss (--teacher "
-                "--no-gan --no-geodesic): the discriminators and the geodesics need the "
-                "topology's vertices"
-            )
+        for name in ("resample", "subsample"):
+            if getattr(self, name) and not (
+                self.teacher and not self.use_gan and not self.use_geodesic
+            ):
+                raise ValueError(
+                    f"{name} needs the teacher without the GAN and the intrinsic loss (--teacher "
+                    "--no-gan --no-geodesic): the discriminators and the geodesics need the "
+                    "topology's vertices"
+                )
+        if self.resample and self.subsample:
+            raise ValueError("resample and subsample are two answers to what G sees: pick one")
         low, high = self.resample_points
         if not 3 <= low <= high:
             raise ValueError(f"resample_points {self.resample_points}: expected 3 ≤ low ≤ high")
+        low, high = self.subsample_fraction
+        if not 0 < low <= high <= 1:
+            raise ValueError(
+                f"subsample_fraction {self.subsample_fraction}: expected 0 < low ≤ high ≤ 1"
+            )
 
     @property
     def iterations(self) -> int:
@@ -110,7 +126,7 @@ class TrainConfig:
         data = dict(data)
         if "weights" in data:
             data["weights"] = LossWeights(**data["weights"])
-        for key in ("stages", "betas", "resample_points"):
+        for key in ("stages", "betas", "resample_points", "subsample_fraction"):
             if key in data:
                 data[key] = tuple(data[key])
         return cls(**data)
@@ -203,6 +219,12 @@ def parse_args(argv: list[str] | None, description: str) -> argparse.Namespace:
         "points of varying density), not the topology's vertices",
     )
     parser.add_argument(
+        "--subsample",
+        action="store_true",
+        help="with --teacher: G and E each read a random quarter to half of the topology's "
+        "vertices an iteration, the losses the same vertices",
+    )
+    parser.add_argument(
         "--self-supervision",
         action="store_true",
         help="the ARAP self-supervision: G(E(x), x with its extremities swung) = x",
@@ -248,6 +270,7 @@ def configure(args: argparse.Namespace) -> tuple[TrainConfig, DataSpec, Path | N
             "use_gan": False if args.no_gan else None,
             "teacher": args.teacher or None,
             "resample": args.resample or None,
+            "subsample": args.subsample or None,
             "self_supervision": args.self_supervision or None,
             "use_geodesic": False if args.no_geodesic else None,
             "adaptive_seeds": False if args.random_seeds else None,

@@ -36,6 +36,7 @@ from __future__ import annotations
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -219,20 +220,19 @@ class Trainer:
         n, c, w = self.nets, self.config, self.config.weights
         pose, shape, stage, sample, refs = step.pose, step.shape, step.stage, step.sample, step.refs
         code = n.encoder(self.teacher_pose_sources(pose) if c.teacher else pose)
-        rec = n.generator(code, pose)
-        terms = {"rec": losses.reconstruction_loss(rec, pose)}
+        # G re-poses what it sees of the sources (all their vertices, a subset of them, or
+        # surface samples), and each per-vertex loss reads the same points.
+        seen = self.generator_points()
+        pose_seen = seen(pose)
+        rec = n.generator(code, pose_seen)
+        terms = {"rec": losses.reconstruction_loss(rec, pose_seen)}
         if c.use_gan:
             terms["gan_rec"] = losses.generator_gan_loss(n.discriminator(rec))
-        # With resampling, G re-poses random surface samples of the shape sources.
-        where = self.batches.surface_samples(*c.resample_points) if c.resample else None
-        swap_shape = shape if where is None else at(shape, where)
-        swap = n.generator(code, swap_shape) if stage >= 2 or c.teacher else None
+        swap = n.generator(code, seen(shape)) if stage >= 2 or c.teacher else None
         if c.teacher:
             with self.profile.part("teacher targets (iep_geom)"):
                 targets = self.teacher_targets(pose, shape)
-            if where is not None:
-                targets = at(targets, where)
-            terms["teacher"] = losses.reconstruction_loss(swap, targets)
+            terms["teacher"] = losses.reconstruction_loss(swap, seen(targets))
         if c.self_supervision:
             with self.profile.part("swung pose sources (iep_geom)"):
                 swung = self.swung(pose)
@@ -253,10 +253,27 @@ class Trainer:
 
     def teacher_pose_sources(self, pose: Tensor) -> Tensor:
         """What E sees of the pose sources under the teacher: random surface samples with
-        ``resample``, else their vertices in a random order, a random half to all of them."""
-        if self.config.resample:
-            return at(pose, self.batches.surface_samples(*self.config.resample_points))
-        return self.batches.shuffled_subset(pose)
+        ``resample``, else their vertices in a random order, a random half to all of them (a
+        ``subsample_fraction`` of them with ``subsample``)."""
+        c = self.config
+        if c.resample:
+            return at(pose, self.batches.surface_samples(*c.resample_points))
+        fraction = c.subsample_fraction if c.subsample else (0.5, 1)
+        return pose[:, self.batches.vertex_subset(*fraction)]
+
+    def generator_points(self) -> Callable[[Tensor], Tensor]:
+        """What G sees of this iteration's meshes ``[B, N, 3]`` (and where its per-vertex
+        losses are read): every vertex, one random subset of them with ``subsample``, or random
+        surface samples with ``resample`` (so that a per-vertex quantity, the teacher's targets
+        included, carries over exactly)."""
+        c = self.config
+        if c.resample:
+            where = self.batches.surface_samples(*c.resample_points)
+            return lambda meshes: at(meshes, where)
+        if c.subsample:
+            keep = self.batches.vertex_subset(*c.subsample_fraction)
+            return lambda meshes: meshes[:, keep]
+        return lambda meshes: meshes
 
     def teacher_targets(self, pose: Tensor, shape: Tensor) -> Tensor:
         """The correspondence transfer of each pair, centred on its bounding box (the frame G

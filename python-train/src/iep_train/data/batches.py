@@ -55,11 +55,13 @@ class Batches:
                 for i, (s, p) in enumerate(zip(dataset.subjects, dataset.poses, strict=True))
             }
 
-    def shuffled_subset(self, pose: Tensor) -> Tensor:
-        """The pose sources' vertices in one random order, a random half to all of them."""
-        n = pose.shape[1]
-        keep = int(self.rng.integers(n // 2, n + 1))
-        return pose[:, torch.from_numpy(self.rng.permutation(n)[:keep]).to(pose.device)]
+    def vertex_subset(self, low: float, high: float) -> Tensor:
+        """One random subset of the topology's vertices in a random order, for every mesh of a
+        batch at once: between ``low`` and ``high`` of them (fractions). Returns their indices,
+        ``int64[m]``."""
+        n = self.meshes.shape[1]
+        keep = int(self.rng.integers(int(low * n), int(high * n) + 1))
+        return torch.from_numpy(self.rng.permutation(n)[:keep]).to(self.meshes.device)
 
     def surface_samples(self, low: int, high: int) -> tuple[Tensor, Tensor]:
         """A random point set on the training topology's surface, for every mesh of a batch at
