@@ -185,6 +185,31 @@ def test_subsampled_sources_are_subsets_of_the_vertices_and_the_losses_read_the_
         replace(config, subsample_fraction=(0.5, 0.25))
 
 
+@pytest.mark.parametrize("switch", ["resample", "subsample"])
+def test_what_g_sees_is_chosen_on_the_command_line_and_saved_with_the_run(
+    synth_set: Path, tmp_path: Path, switch: str
+) -> None:
+    run = tmp_path / "run"
+    teacher = ["--teacher", "--no-gan", "--no-geodesic", f"--{switch}"]
+    stages = ["--stages", "2", "0", "0"]
+    main(
+        [
+            "--config",
+            config_file(tmp_path),
+            "--data",
+            str(synth_set),
+            "--out",
+            str(run),
+            *teacher,
+            *stages,
+        ]
+    )
+    saved = json.loads((run / "config.json").read_text())
+    assert saved[switch] is True and checkpoint(run)["iteration"] == 2
+    other = {"resample": "subsample", "subsample": "resample"}[switch]
+    assert saved[other] is False
+
+
 @pytest.mark.parametrize(
     ("term", "options"),
     [
