@@ -7,6 +7,7 @@ import warnings
 from pathlib import Path
 
 import iep_geom
+import numpy as np
 import pytest
 import torch
 
@@ -112,6 +113,24 @@ def test_metadata_follows_the_contract(exported) -> None:
     assert len(pca["components"]) == len(pca["std"]) == 8
     assert all(len(row) == CPU.pose_dim for row in pca["components"])
     assert pca["std"] == sorted(pca["std"], reverse=True)
+
+
+def test_the_pose_pca_is_over_every_training_mesh_encoded_in_chunks(exported) -> None:
+    # The fixture's 12 meshes encoded 64 at a time; the PCA of their codes one by one is the
+    # same (E reads each mesh alone), so chunking neither drops nor mixes meshes.
+    path, e, g = exported
+    meshes = torch.randn(12, 400, 3, generator=torch.Generator().manual_seed(7))
+    with torch.no_grad():
+        codes = torch.cat([load(path).encode_pose(m[None]) for m in meshes])
+    expected = pose_pca(codes, 8)
+    chunked = path.with_name("chunked.pt")
+    training = {"data": "random", "vertex_count": 400}
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr("iep_train.export.ENCODE_CHUNK", 5)  # 5 + 5 + 2
+        export(chunked, e, g, CPU, scale=0.9, training=training, training_meshes=meshes)
+    pca = json.loads(load(chunked).metadata())["pose_pca"]
+    np.testing.assert_allclose(pca["std"], expected["std"], rtol=1e-5)
+    np.testing.assert_allclose(pca["mean"], expected["mean"], rtol=1e-5, atol=1e-7)
 
 
 def test_bad_shapes_are_refused(exported) -> None:

@@ -39,6 +39,9 @@ from iep_train.model import CONFIGS, Encoder, Generator, ModelConfig
 
 #: Bumped on any change to the exported module's interface or metadata.
 FORMAT = 1
+#: Training meshes encoded at a time for the pose PCA: E's features for all of a large set at
+#: once would not fit in memory (10,400 meshes of 2,500 vertices: 13 GB a layer).
+ENCODE_CHUNK = 64
 
 
 class PoseTransferModel(nn.Module):
@@ -117,7 +120,8 @@ def export(
     }
     model = PoseTransferModel(encoder, generator, scale, "")
     with torch.no_grad():
-        codes = model.encode_pose(training_meshes.float())
+        chunks = training_meshes.float().split(ENCODE_CHUNK)
+        codes = torch.cat([model.encode_pose(chunk) for chunk in chunks])
     metadata["pose_pca"] = pose_pca(codes, pca_components)
     model.metadata_json = json.dumps(metadata)
     with warnings.catch_warnings():  # TorchScript's deprecation notice in torch 2.15
