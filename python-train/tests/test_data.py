@@ -35,7 +35,7 @@ from iep_train.data.loaders import (
     pack,
 )
 from iep_train.data.poses import JOINT_LIMITS, POSES, Pose, mirror, named_poses, random_pose
-from iep_train.data.synth import SynthConfig, generate, pose_family
+from iep_train.data.synth import KINDS, SynthConfig, generate, pose_family
 
 # --- poses and subjects ---------------------------------------------------------------------
 
@@ -163,6 +163,13 @@ def test_unknown_topology_is_named() -> None:
 # --- the generator --------------------------------------------------------------------------
 
 
+def held_out_families(root: Path) -> set[str]:
+    """The pose families of a generated set's ``unseen_poses`` split."""
+    truth = {m["file"]: m for m in json.loads((root / "ground_truth.json").read_text())["meshes"]}
+    splits = json.loads((root / "dataset.json").read_text())["splits"]
+    return {pose_family(truth[f]["pose"]) for f in splits["unseen_poses"]}
+
+
 def test_generation_is_deterministic(synth_set: Path, tmp_path: Path) -> None:
     generate(tmp_path, SMALL)
     for name in ["dataset.json", "ground_truth.json"]:
@@ -173,6 +180,10 @@ def test_generation_is_deterministic(synth_set: Path, tmp_path: Path) -> None:
         assert (tmp_path / f).read_bytes() == (synth_set / f).read_bytes()
     other = generate(tmp_path / "other", SynthConfig(**{**SMALL.__dict__, "seed": 12}))
     assert other["splits"] != json.loads((synth_set / "dataset.json").read_text())["splits"]
+    # Another seed holds out other subjects but the same pose families, so that a model trained
+    # on one set never saw another set's unseen poses.
+    families = KINDS["body"].held_out
+    assert held_out_families(synth_set) == held_out_families(tmp_path / "other") == families
 
 
 def test_generated_meshes_are_clean_closed_manifolds(synth_set: Path) -> None:

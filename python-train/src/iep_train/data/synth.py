@@ -12,7 +12,8 @@ Training reads ``dataset.json`` alone: ground truth is kept in its own file so t
 unsupervised path never even loads it. Splits: ``train`` (seen subjects in seen poses) and
 three test splits, ``unseen_subjects`` (held-out subjects in seen poses), ``unseen_poses``
 (seen subjects in held-out poses) and ``unseen_both``. Poses are held out by family (a pose
-and its mirror image go together), from the named library only: random poses always train.
+and its mirror image go together), from the named library only, the same families in every set
+(:attr:`Kind.held_out`): random poses always train.
 """
 
 from __future__ import annotations
@@ -53,11 +54,27 @@ class Kind:
     random: Callable[[np.random.Generator, str], Pose]
     place: Callable[[np.ndarray, Topology], np.ndarray]
     closed: bool
+    #: The named pose families every set of this kind holds out, whatever its seed, so that a
+    #: model trained on one set never saw another set's unseen poses (those the default set,
+    #: seed 0, drew when each seed drew its own).
+    held_out: frozenset[str]
 
 
 KINDS = {
-    "body": Kind(lambda: list(POSES), random_pose, lambda v, _: v, closed=True),
-    "hand": Kind(named_hand_poses, random_hand_pose, place_hands, closed=False),
+    "body": Kind(
+        lambda: list(POSES),
+        random_pose,
+        lambda v, _: v,
+        closed=True,
+        held_out=frozenset({"bend_forward", "hands_on_hips", "kick_front", "run", "wave"}),
+    ),
+    "hand": Kind(
+        named_hand_poses,
+        random_hand_pose,
+        place_hands,
+        closed=False,
+        held_out=frozenset({"claw", "point", "relaxed"}),
+    ),
 }
 
 
@@ -76,7 +93,6 @@ class SynthConfig:
     #: hands, as MANO ships them, from anny's left.
     mirror: bool = False
     test_subject_fraction: float = 0.2
-    test_pose_fraction: float = 0.2
     preview_count: int = 12
     #: ``body`` or ``hand`` (:data:`KINDS`); a hand set needs the ``hand`` topology.
     kind: str = "body"
@@ -114,7 +130,10 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
     reflect = np.array([-1.0 if config.mirror else 1.0, 1.0, 1.0])
 
     families = sorted({pose_family(p.name) for p in named})
-    unseen_families = _held_out(families, config.test_pose_fraction, rng)
+    unseen_families = kind.held_out
+    # The permutation that once drew each seed's own families, still drawn so that the
+    # subjects held out after it stay those of every earlier set of the seed.
+    rng.permutation(len(families))
     unseen_subjects = {
         int(i)
         for i in _held_out(
