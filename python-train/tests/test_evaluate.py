@@ -27,6 +27,9 @@ from iep_train.evaluate import (
 )
 
 #: The adult subject ranges that the figures in ``MEASURED`` were measured on.
+#: The pose families the adults set held out when the figures below were measured (each seed
+#: drew its own then; sets hold out fixed families now).
+ADULTS_HELD_OUT = ("bend_forward", "kick_side", "lunge", "standing", "wave")
 ADULTS = SubjectRanges(
     age=(0.55, 0.85),
     muscle=(0.25, 0.75),
@@ -42,7 +45,12 @@ def test_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
     every test split has pairs."""
     root = tmp_path_factory.mktemp("eval")
     config = SynthConfig(
-        subjects=10, subject_ranges=ADULTS, random_poses=0, topology="2500", preview_count=4
+        subjects=10,
+        subject_ranges=ADULTS,
+        random_poses=0,
+        topology="2500",
+        preview_count=4,
+        held_out_families=ADULTS_HELD_OUT,
     )
     generate(root, config)
     return root
@@ -247,7 +255,12 @@ def fine_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The test set's bodies (its configuration and seed) on the 6,890-vertex topology."""
     root = tmp_path_factory.mktemp("eval6890")
     config = SynthConfig(
-        subjects=10, subject_ranges=ADULTS, random_poses=0, topology="6890", preview_count=4
+        subjects=10,
+        subject_ranges=ADULTS,
+        random_poses=0,
+        topology="6890",
+        preview_count=4,
+        held_out_families=ADULTS_HELD_OUT,
     )
     generate(root, config)
     return root

@@ -93,6 +93,9 @@ class SynthConfig:
     #: hands, as MANO ships them, from anny's left.
     mirror: bool = False
     test_subject_fraction: float = 0.2
+    #: The named pose families held out; None: the kind's (:attr:`Kind.held_out`), the same in
+    #: every set.
+    held_out_families: tuple[str, ...] | None = None
     preview_count: int = 12
     #: ``body`` or ``hand`` (:data:`KINDS`); a hand set needs the ``hand`` topology.
     kind: str = "body"
@@ -130,7 +133,7 @@ def generate(root: Path, config: SynthConfig = SynthConfig()) -> dict:
     reflect = np.array([-1.0 if config.mirror else 1.0, 1.0, 1.0])
 
     families = sorted({pose_family(p.name) for p in named})
-    unseen_families = kind.held_out
+    unseen_families = set(config.held_out_families or kind.held_out)
     # The permutation that once drew each seed's own families, still drawn so that the
     # subjects held out after it stay those of every earlier set of the seed.
     rng.permutation(len(families))
