@@ -5,6 +5,7 @@ named."""
 import json
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import iep_geom
@@ -39,20 +40,23 @@ ADULTS = SubjectRanges(
 )
 
 
+#: Ten adults in the named poses on the small topology (the test set's configuration).
+ADULTS_SET = SynthConfig(
+    subjects=10,
+    subject_ranges=ADULTS,
+    random_poses=0,
+    topology="2500",
+    preview_count=4,
+    held_out_families=ADULTS_HELD_OUT,
+)
+
+
 @pytest.fixture(scope="module")
 def test_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Ten adults in the named poses on the small topology: two held-out subjects, so that
     every test split has pairs."""
     root = tmp_path_factory.mktemp("eval")
-    config = SynthConfig(
-        subjects=10,
-        subject_ranges=ADULTS,
-        random_poses=0,
-        topology="2500",
-        preview_count=4,
-        held_out_families=ADULTS_HELD_OUT,
-    )
-    generate(root, config)
+    generate(root, ADULTS_SET)
     return root
 
 
@@ -254,15 +258,7 @@ def test_refining_the_bundled_models_results_restores_b_s_body_and_keeps_the_pos
 def fine_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The test set's bodies (its configuration and seed) on the 6,890-vertex topology."""
     root = tmp_path_factory.mktemp("eval6890")
-    config = SynthConfig(
-        subjects=10,
-        subject_ranges=ADULTS,
-        random_poses=0,
-        topology="6890",
-        preview_count=4,
-        held_out_families=ADULTS_HELD_OUT,
-    )
-    generate(root, config)
+    generate(root, replace(ADULTS_SET, topology="6890"))
     return root
 
 
