@@ -435,6 +435,12 @@ def test_edge_length_error_closed_form() -> None:
     assert iep_geom.edge_length_error(v + 5, v, f) == 0.0
 
 
+def test_surface_area_closed_form() -> None:
+    v, f = grid(4, 3, 0.5)
+    assert iep_geom.surface_area(v, f) == pytest.approx(2.0 * 1.5)
+    assert iep_geom.surface_area(v * 2, f) == pytest.approx(4 * 2.0 * 1.5)
+
+
 def test_a_write_that_runs_out_of_room_says_so_and_keeps_the_previous_file(tmp_path) -> None:
     """Under a file-size limit (``ulimit -f``; a full disk fails the same way) saving a mesh
     fails with "no space", the file written before is intact and no partial file remains."""
@@ -515,6 +521,25 @@ def test_registration_fits_onto_a_mesh_or_points_and_refuses_bad_options() -> No
         iep_geom.Registration(flat, faces, rounds=0)
     with pytest.raises(ValueError, match="vertices"):
         registration.fit(flat[:-1], folded, faces)
+
+
+def test_registration_matches_a_pose_source_at_the_shape_sources_area() -> None:
+    """b already in a's pose (the geometric answer), registered onto that answer made a
+    quarter larger: matched at b's area it stays near the answer, matched at the pose
+    source's own size it is pulled outwards, b's edges stretched."""
+    a, _ = iep_geom.load_mesh(REPO / "assets" / "a.obj")
+    b, faces = iep_geom.load_mesh(REPO / "assets" / "b.obj")
+    answer = iep_geom.correspondence_transfer(a, b, faces)
+    centre = (answer.max(0) + answer.min(0)) / 2
+    larger = ((answer - centre) * 1.25 + centre).astype(np.float32)
+    fits = {
+        match: iep_geom.Registration(b, faces, match_area=match).fit(answer, larger, faces)
+        for match in (True, False)
+    }
+    error = {m: iep_geom.disentanglement_error(fit, answer) for m, fit in fits.items()}
+    edges = {m: iep_geom.edge_length_error(fit, b, faces) for m, fit in fits.items()}
+    assert error[True] < 0.5 * error[False], error
+    assert edges[True] < edges[False], edges
 
 
 def test_keeping_freed_memory_stops_the_page_faults_of_repeated_regional_calls() -> None:

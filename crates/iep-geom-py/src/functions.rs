@@ -270,6 +270,12 @@ pub(crate) fn disentanglement_error(
         .map_err(to_py_err)
 }
 
+/// surface_area(V, F) -> float: the sum of the faces' areas.
+#[pyfunction]
+pub(crate) fn surface_area(v: Positions<'_>, f: Faces<'_>) -> PyResult<f64> {
+    Ok(mesh(&v, &f)?.area())
+}
+
 /// edge_length_error(A, B, F) -> float: the mean over edges of |ℓ_A − ℓ_B| / ℓ_B (B is the
 /// reference, the ground truth in an evaluation).
 #[pyfunction]

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use crate::convert::*;
 
 /// Registration(S, F, rounds=None, iterations=None, weights=None, min_normal_cos=None,
-/// outlier=None, reverse=None): a model's result fitted onto the pose source's surface with
+/// outlier=None, reverse=None, match_area=None): a model's result fitted onto the pose source's surface with
 /// the shape source (S, F) as the ARAP rest shape; its systems are factored here, once, for
 /// every `fit`. Each option left None is iep-geom's default (`RegisterOptions::default()`, the
 /// one `iep` uses); iep-geom's `register` module documents the steps and the options.
@@ -20,7 +20,7 @@ pub(crate) struct PyRegistration {
 impl PyRegistration {
     #[new]
     #[pyo3(signature = (s, f, rounds = None, iterations = None, weights = None,
-        min_normal_cos = None, outlier = None, reverse = None))]
+        min_normal_cos = None, outlier = None, reverse = None, match_area = None))]
     #[allow(clippy::too_many_arguments)] // the options, each a keyword in Python
     fn new(
         py: Python<'_>,
@@ -32,6 +32,7 @@ impl PyRegistration {
         min_normal_cos: Option<f32>,
         outlier: Option<f32>,
         reverse: Option<bool>,
+        match_area: Option<bool>,
     ) -> PyResult<Self> {
         let shape = mesh(&s, &f)?;
         let default = RegisterOptions::default();
@@ -42,6 +43,7 @@ impl PyRegistration {
             min_normal_cos: min_normal_cos.unwrap_or(default.min_normal_cos),
             outlier: outlier.unwrap_or(default.outlier),
             reverse: reverse.unwrap_or(default.reverse),
+            match_area: match_area.unwrap_or(default.match_area),
         };
         let registration = py
             .detach(|| Registration::new(&shape, options))

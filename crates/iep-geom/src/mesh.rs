@@ -176,6 +176,24 @@ impl Mesh {
         normals.iter().map(|n| n.normalize_or(Vec3::Z)).collect()
     }
 
+    /// The surface area: the sum of the faces' areas.
+    ///
+    /// ```
+    /// // The unit square, in 2 × 2 cells.
+    /// let square = iep_geom::primitives::grid(2, 2, 0.5);
+    /// assert!((square.area() - 1.0).abs() < 1e-9);
+    /// ```
+    pub fn area(&self) -> f64 {
+        let p = &self.positions;
+        self.faces()
+            .iter()
+            .map(|f| {
+                let [a, b, c] = f.map(|i| p[i as usize].as_dvec3());
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum()
+    }
+
     /// The axis-aligned bounding box `(min, max)`.
     pub fn bounding_box(&self) -> (Vec3, Vec3) {
         bounding_box(&self.positions)
@@ -297,6 +315,24 @@ pub(crate) fn check_finite(positions: &[Vec3]) -> std::result::Result<(), MeshPr
 mod tests {
     use super::*;
     use crate::primitives;
+
+    #[test]
+    fn the_area_of_a_fine_unit_sphere_is_near_4_pi_and_scales_with_the_square() {
+        // An inscribed polyhedron's area is below the sphere's 4π and comes closer as it
+        // gets finer; scaled by 3, the area grows 9 times.
+        let coarse = primitives::icosphere(2).area();
+        let fine = primitives::icosphere(4).area();
+        let sphere = 4.0 * std::f64::consts::PI;
+        assert!(
+            coarse < fine && fine < sphere && fine > 0.995 * sphere,
+            "{coarse} {fine}"
+        );
+        let mesh = primitives::icosphere(2);
+        let big = mesh
+            .with_positions(mesh.positions().iter().map(|p| *p * 3.0).collect())
+            .unwrap();
+        assert!((big.area() / coarse - 9.0).abs() < 1e-5);
+    }
 
     #[test]
     fn vertex_normals_are_the_sphere_radii_and_weigh_faces_by_area() {

@@ -6,7 +6,10 @@
 //! (non-rigid ICP under an ARAP regulariser):
 //! 1. the result is moved so that its bounding-box centre is the pose source's (bounding boxes
 //!    are those of the coordinates given: the pipeline fits in the canonical body frame, so
-//!    that the fit turns with its inputs);
+//!    that the fit turns with its inputs), and the pose source's surface is matched scaled
+//!    about that centre to the shape source's area ([`RegisterOptions::match_area`]: ARAP keeps
+//!    b's size, so a taller or broader pose source would otherwise pull b's surface out of its
+//!    body; a point set has no area and is matched at its own size);
 //! 2. each round, every vertex's target is the nearest point of the pose source's surface on a
 //!    face that faces the same way (within [`RegisterOptions::min_normal_cos`]); a vertex with
 //!    none among the nearest faces, or whose match is far beyond the others (over
@@ -68,11 +71,14 @@ pub struct RegisterOptions {
     pub outlier: f32,
     /// Whether the pose source's vertices also pull their nearest result vertices.
     pub reverse: bool,
+    /// Whether a pose source with faces is matched at the shape source's surface area.
+    pub match_area: bool,
 }
 
 impl Default for RegisterOptions {
     /// 8 rounds of 3 iterations, weights 1e-3 then 3e-4, normals within 72°, outliers past 5×
-    /// the median, with reverse matches (docs/EVALUATION.md has the measurements behind them).
+    /// the median, with reverse matches, at the shape source's area (docs/EVALUATION.md has
+    /// the measurements behind them).
     fn default() -> Self {
         RegisterOptions {
             rounds: 8,
@@ -81,6 +87,7 @@ impl Default for RegisterOptions {
             min_normal_cos: 0.3,
             outlier: 5.0,
             reverse: true,
+            match_area: true,
         }
     }
 }
@@ -90,6 +97,8 @@ impl Default for RegisterOptions {
 pub struct Registration {
     stages: Vec<Arap>,
     options: RegisterOptions,
+    /// The shape source's surface area.
+    area: f64,
 }
 
 impl Registration {
@@ -111,7 +120,11 @@ impl Registration {
             .iter()
             .map(|&w| Arap::new(shape, &Constraints::soft_everywhere(n, w)))
             .collect::<Result<Vec<Arap>>>()?;
-        Ok(Registration { stages, options })
+        Ok(Registration {
+            stages,
+            options,
+            area: shape.area(),
+        })
     }
 
     /// The options.
@@ -135,25 +148,35 @@ impl Registration {
                 "the surface to register onto is empty".into(),
             ));
         }
-        let offset = bounding_box_center(onto.vertices()) - bounding_box_center(start);
+        let centre = bounding_box_center(onto.vertices());
+        let offset = centre - bounding_box_center(start);
+        let scale = match onto.area() {
+            Some(area) if self.options.match_area && area > 0.0 => (self.area / area).sqrt(),
+            _ => 1.0,
+        };
+        let onto = Scaled {
+            surface: onto,
+            centre,
+            scale: scale as f32,
+        };
         let mut x: Vec<Vec3> = start.iter().map(|p| *p + offset).collect();
         let rounds = self.options.rounds;
         for round in 0..rounds {
             let stage = &self.stages[round * self.stages.len() / rounds];
             let normals = shape.with_positions(x.clone())?.vertex_normals();
-            let targets = self.targets(&x, &normals, onto);
+            let targets = self.targets(&x, &normals, &onto);
             x = stage.deform(&x, &targets, self.options.iterations)?;
         }
         Ok(x.into_iter().map(|p| p - offset).collect())
     }
 
     /// One round's targets for positions `x` with vertex normals `normals`.
-    fn targets(&self, x: &[Vec3], normals: &[Vec3], onto: &Surface) -> Vec<Vec3> {
+    fn targets(&self, x: &[Vec3], normals: &[Vec3], onto: &Scaled) -> Vec<Vec3> {
         let min_cos = self.options.min_normal_cos;
         let forward: Vec<Option<Vec3>> = x
             .par_iter()
             .zip(normals)
-            .map(|(&p, &n)| onto.closest(p, Some((n, min_cos))).map(|hit| hit.point))
+            .map(|(&p, &n)| onto.closest(p, n, min_cos))
             .collect();
         let mut distances: Vec<f32> = forward
             .iter()
@@ -182,16 +205,18 @@ impl Registration {
                     .collect(),
             );
             let mut pulls = vec![(Vec3::ZERO, 0u32); x.len()];
-            for (j, q) in onto.vertices().iter().enumerate() {
+            for (j, &q) in onto.surface.vertices().iter().enumerate() {
+                let q = onto.place(q);
                 let Some(nearest) = tree.nearest_neighbor(q.to_array()) else {
                     continue;
                 };
                 let i = nearest.data as usize;
                 let agrees = onto
+                    .surface
                     .vertex_normals()
                     .is_none_or(|m| m[j].dot(normals[i]) >= min_cos);
                 if agrees && q.distance(x[i]) <= limit.max(f32::MIN_POSITIVE) {
-                    pulls[i].0 += *q;
+                    pulls[i].0 += q;
                     pulls[i].1 += 1;
                 }
             }
@@ -202,6 +227,29 @@ impl Registration {
             }
         }
         targets
+    }
+}
+
+/// The pose source's surface as it is matched: scaled by `scale` about `centre` (a uniform
+/// scaling keeps normals, so a match on the scaled surface is the scaled match of the query
+/// brought to the surface's own size).
+struct Scaled<'a> {
+    surface: &'a Surface,
+    centre: Vec3,
+    scale: f32,
+}
+
+impl Scaled<'_> {
+    /// A point of the surface where it is matched.
+    fn place(&self, q: Vec3) -> Vec3 {
+        self.centre + (q - self.centre) * self.scale
+    }
+
+    /// The nearest point to `p` on a face that faces within `acos(min_cos)` of `n`.
+    fn closest(&self, p: Vec3, n: Vec3, min_cos: f32) -> Option<Vec3> {
+        let query = self.centre + (p - self.centre) / self.scale;
+        let hit = self.surface.closest(query, Some((n, min_cos)))?;
+        Some(self.place(hit.point))
     }
 }
 
@@ -255,6 +303,50 @@ mod tests {
             .fit(&start, &Surface::of_points(answer.positions()))
             .unwrap();
         assert!(mean_distance(&points, answer.positions()) < 0.95 * before);
+    }
+
+    #[test]
+    fn a_pose_source_of_another_size_is_matched_at_the_shape_sources_area() {
+        // The pose source is b in a's pose (the geometric answer) made a quarter larger about
+        // its centre: b cannot grow under ARAP, so matched at its own size the fit pulls b's
+        // surface outwards; matched at b's area, it lands on the answer's shape.
+        let (a, b) = (asset("a.obj"), asset("b.obj"));
+        let transfer = ShapeTransfer::new(&b, TransferOptions::default()).unwrap();
+        let rotations = transfer.rotations(&a).unwrap();
+        let answer = transfer.solve_blend(&a, &rotations, 1.0).unwrap();
+        let half = transfer.solve_blend(&a, &rotations, 0.5).unwrap();
+        let centre = bounding_box_center(answer.positions());
+        let larger = answer
+            .with_positions(
+                answer
+                    .positions()
+                    .iter()
+                    .map(|p| centre + (*p - centre) * 1.25)
+                    .collect(),
+            )
+            .unwrap();
+        let onto = Surface::of_mesh(&larger);
+        let fitted = |match_area| {
+            let options = RegisterOptions {
+                match_area,
+                ..RegisterOptions::default()
+            };
+            let fitted = Registration::new(&b, options)
+                .unwrap()
+                .fit(half.positions(), &onto)
+                .unwrap();
+            let edges = edge_length_error(&b.with_positions(fitted.clone()).unwrap(), &b).unwrap();
+            (mean_distance(&fitted, answer.positions()), edges)
+        };
+        let (matched, matched_edges) = fitted(true);
+        let (own_size, own_size_edges) = fitted(false);
+        let before = mean_distance(half.positions(), answer.positions());
+        assert!(matched < 0.95 * before, "{before} → {matched}");
+        assert!(matched < 0.8 * own_size, "{matched} against {own_size}");
+        assert!(
+            matched_edges < own_size_edges,
+            "{matched_edges} {own_size_edges}"
+        );
     }
 
     #[test]

@@ -73,6 +73,7 @@ pub struct Surface {
     points: RTree<GeomWithData<[f32; 3], u32>>,
     positions: Vec<Vec3>,
     normals: Option<Vec<Vec3>>,
+    area: Option<f64>,
 }
 
 impl Surface {
@@ -93,6 +94,7 @@ impl Surface {
         Surface {
             triangles: Some(RTree::bulk_load_with_params(triangles)),
             normals: Some(mesh.vertex_normals()),
+            area: Some(mesh.area()),
             ..Surface::of_points(p)
         }
     }
@@ -109,6 +111,7 @@ impl Surface {
             points: RTree::bulk_load(tree),
             positions: points.to_vec(),
             normals: None,
+            area: None,
         }
     }
 
@@ -120,6 +123,11 @@ impl Surface {
     /// The vertices' unit normals (none for a point set).
     pub fn vertex_normals(&self) -> Option<&[Vec3]> {
         self.normals.as_deref()
+    }
+
+    /// The mesh's surface area ([`Mesh::area`]; none for a point set).
+    pub fn area(&self) -> Option<f64> {
+        self.area
     }
 
     /// The point of the surface nearest to `p`; with `facing = Some((n, min_cos))`, the

@@ -107,13 +107,7 @@ def surface_distance(
     boxes, in the shape source's units. Bodies of other builds are never at zero: compare it
     with the shape source's own ("b unchanged")."""
 
-    def area(v: np.ndarray, f: np.ndarray) -> float:
-        t = v[f]
-        return 0.5 * float(
-            np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum()
-        )
-
-    scale = np.sqrt(area(*shape) / area(*pose))
+    scale = np.sqrt(iep_geom.surface_area(*shape) / iep_geom.surface_area(*pose))
     a = (pose[0] - bounding_box_centre(pose[0])) * scale
     r = result - bounding_box_centre(result)
     return float((cKDTree(a).query(r)[0].mean() + cKDTree(r).query(a)[0].mean()) / 2)
