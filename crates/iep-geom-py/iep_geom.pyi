@@ -45,6 +45,7 @@ __all__ = [
     "save_mesh",
     "smooth",
     "smoothing_group",
+    "surface_area",
     "top_n",
     "uniform_laplacian",
     "unit_factor",
