@@ -275,6 +275,17 @@ mod tests {
             / a.len() as f32
     }
 
+    /// The bundled b, b half-way to a's pose (the rotations of the geometric transfer blended)
+    /// and b in a's pose (the geometric answer).
+    fn half_way() -> (Mesh, Mesh, Mesh) {
+        let (a, b) = (asset("a.obj"), asset("b.obj"));
+        let transfer = ShapeTransfer::new(&b, TransferOptions::default()).unwrap();
+        let rotations = transfer.rotations(&a).unwrap();
+        let answer = transfer.solve_blend(&a, &rotations, 1.0).unwrap();
+        let half = transfer.solve_blend(&a, &rotations, 0.5).unwrap();
+        (b, half, answer)
+    }
+
     #[test]
     fn a_half_way_pose_is_carried_onto_the_pose_source_keeping_the_body() {
         // The pose source is b's own body in a's pose (the geometric answer), so the fit has
@@ -282,11 +293,7 @@ mod tests {
         // fitted onto its surface, comes closer, with b's edges. (Closer, not there: ARAP with
         // soft pulls this weak also relaxes towards b's own pose; the figures on a model's
         // results are in docs/EVALUATION.md.)
-        let (a, b) = (asset("a.obj"), asset("b.obj"));
-        let transfer = ShapeTransfer::new(&b, TransferOptions::default()).unwrap();
-        let rotations = transfer.rotations(&a).unwrap();
-        let answer = transfer.solve_blend(&a, &rotations, 1.0).unwrap();
-        let half = transfer.solve_blend(&a, &rotations, 0.5).unwrap();
+        let (b, half, answer) = half_way();
         let start: Vec<Vec3> = half.positions().iter().map(|p| *p + Vec3::X).collect();
         let fit = Registration::new(&b, RegisterOptions::default()).unwrap();
         let fitted = fit.fit(&start, &Surface::of_mesh(&answer)).unwrap();
@@ -310,11 +317,7 @@ mod tests {
         // The pose source is b in a's pose (the geometric answer) made a quarter larger about
         // its centre: b cannot grow under ARAP, so matched at its own size the fit pulls b's
         // surface outwards; matched at b's area, it lands on the answer's shape.
-        let (a, b) = (asset("a.obj"), asset("b.obj"));
-        let transfer = ShapeTransfer::new(&b, TransferOptions::default()).unwrap();
-        let rotations = transfer.rotations(&a).unwrap();
-        let answer = transfer.solve_blend(&a, &rotations, 1.0).unwrap();
-        let half = transfer.solve_blend(&a, &rotations, 0.5).unwrap();
+        let (b, half, answer) = half_way();
         let centre = bounding_box_center(answer.positions());
         let larger = answer
             .with_positions(
