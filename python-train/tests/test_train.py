@@ -185,7 +185,39 @@ def test_subsampled_sources_are_subsets_of_the_vertices_and_the_losses_read_the_
         replace(config, subsample_fraction=(0.5, 0.25))
 
 
-@pytest.mark.parametrize("switch", ["resample", "subsample"])
+def test_topologies_show_g_the_surface_s_topologies_and_the_losses_read_the_same_points(
+    synth_set: Path, tmp_path: Path
+) -> None:
+    config = replace(TINY, teacher=True, use_gan=False, use_geodesic=False, topologies=True)
+    config = replace(config, resample_points=(50, 400))
+    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
+    pose, shape, _ = trainer.batches.draw()
+    counts = {len(t) for t in trainer.batches.retopologies}
+    assert len(counts) == 5 and pose.shape[1] in counts, counts
+    seen = [trainer.generator_points() for _ in range(40)]
+    sizes = {s(shape).shape[1] for s in seen}
+    assert sizes <= counts and len(sizes) >= 3, sizes
+    # One topology for the batch and every mesh G sees in the iteration: an affine map of the
+    # shape sources is the same map of what G sees of them, so the teacher's targets, the
+    # pose and shape sources are read at the same points.
+    matrix = torch.tensor([[0.5, 0.1, 0.0], [0.0, 2.0, 0.3], [0.2, 0.0, 1.0]])
+    offset = torch.tensor([0.1, -0.2, 0.3])
+    torch.testing.assert_close(
+        seen[0](shape @ matrix.T + offset), seen[0](shape) @ matrix.T + offset
+    )
+    # E reads surface samples (50-400 here) or half to all of one topology's vertices.
+    codes_seen = [trainer.teacher_pose_sources(pose).shape[1] for _ in range(40)]
+    sampled = [m for m in codes_seen if m <= 400]
+    subsets = [m for m in codes_seen if m > 400]
+    assert len(sampled) > 5 and len(subsets) > 5, codes_seen
+    assert all(min(counts) // 2 <= m <= max(counts) for m in subsets), codes_seen
+    with pytest.raises(ValueError, match="topologies needs the teacher"):
+        replace(TINY, topologies=True)
+    with pytest.raises(ValueError, match="pick one"):
+        replace(config, subsample=True)
+
+
+@pytest.mark.parametrize("switch", ["resample", "subsample", "topologies"])
 def test_what_g_sees_is_chosen_on_the_command_line_and_saved_with_the_run(
     synth_set: Path, tmp_path: Path, switch: str
 ) -> None:
@@ -206,8 +238,7 @@ def test_what_g_sees_is_chosen_on_the_command_line_and_saved_with_the_run(
     )
     saved = json.loads((run / "config.json").read_text())
     assert saved[switch] is True and checkpoint(run)["iteration"] == 2
-    other = {"resample": "subsample", "subsample": "resample"}[switch]
-    assert saved[other] is False
+    assert all(saved[o] is False for o in {"resample", "subsample", "topologies"} - {switch})
 
 
 @pytest.mark.parametrize(
@@ -216,9 +247,16 @@ def test_what_g_sees_is_chosen_on_the_command_line_and_saved_with_the_run(
         ("teacher", {}),
         ("teacher", {"resample": True, "use_geodesic": False}),
         ("teacher", {"subsample": True, "use_geodesic": False}),
+        ("teacher", {"topologies": True, "use_geodesic": False}),
         ("self_supervision", {}),
     ],
-    ids=["teacher", "resampled_teacher", "subsampled_teacher", "self_supervision"],
+    ids=[
+        "teacher",
+        "resampled_teacher",
+        "subsampled_teacher",
+        "retopologised_teacher",
+        "self_supervision",
+    ],
 )
 def test_the_label_free_targets_are_learnt(
     synth_set: Path, tmp_path: Path, term: str, options: dict

@@ -75,6 +75,13 @@ class TrainConfig:
     #: Every per-vertex cost of an iteration shrinks with it.
     subsample: bool = False
     subsample_fraction: tuple[float, float] = (0.25, 0.5)
+    #: With the teacher: G's shape sources (and the pose source where G reconstructs it) on one
+    #: of several topologies of the training surface each iteration, the teacher's targets
+    #: carried to them by barycentric weights (the topology itself, decimations and remeshings
+    #: at 1,000-10,000 vertices: :mod:`iep_train.data.retopology`); E reads the pose source as
+    #: a random half to all of one such topology's vertices or, half the time, as
+    #: ``resample_points`` surface samples of varying density.
+    topologies: bool = False
     #: The ARAP self-supervision: G(E(x), swung(x)) = x, with x's extremities swung by ARAP
     #: (:mod:`iep_train.self_supervision`; needs no labels).
     self_supervision: bool = False
@@ -85,7 +92,7 @@ class TrainConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("resample", "subsample"):
+        for name in ("resample", "subsample", "topologies"):
             if getattr(self, name) and not (
                 self.teacher and not self.use_gan and not self.use_geodesic
             ):
@@ -94,8 +101,10 @@ class TrainConfig:
                     "--no-gan --no-geodesic): the discriminators and the geodesics need the "
                     "topology's vertices"
                 )
-        if self.resample and self.subsample:
-            raise ValueError("resample and subsample are two answers to what G sees: pick one")
+        if self.resample + self.subsample + self.topologies > 1:
+            raise ValueError(
+                "resample, subsample and topologies are answers to what G sees: pick one"
+            )
         low, high = self.resample_points
         if not 3 <= low <= high:
             raise ValueError(f"resample_points {self.resample_points}: expected 3 ≤ low ≤ high")
@@ -225,6 +234,13 @@ def parse_args(argv: list[str] | None, description: str) -> argparse.Namespace:
         "vertices an iteration, the losses the same vertices",
     )
     parser.add_argument(
+        "--topologies",
+        action="store_true",
+        help="with --teacher: G's shape sources on the training topology, its decimations and "
+        "remeshings (1,000-10,000 vertices), the teacher's targets carried to them; E's pose "
+        "sources subsets of them or surface samples of varying density",
+    )
+    parser.add_argument(
         "--self-supervision",
         action="store_true",
         help="the ARAP self-supervision: G(E(x), x with its extremities swung) = x",
@@ -271,6 +287,7 @@ def configure(args: argparse.Namespace) -> tuple[TrainConfig, DataSpec, Path | N
             "teacher": args.teacher or None,
             "resample": args.resample or None,
             "subsample": args.subsample or None,
+            "topologies": args.topologies or None,
             "self_supervision": args.self_supervision or None,
             "use_geodesic": False if args.no_geodesic else None,
             "adaptive_seeds": False if args.random_seeds else None,

@@ -18,10 +18,12 @@ is a pseudo-target, ``‖G(E(x¹′), x²) − T(x¹, x²)‖²``, with ``x¹′
 in a random order and a random subset of them (half to all), so that the pose code never
 leans on the vertex order; with ``--resample``, E's pose sources and G's shape sources are
 random surface samples instead (1,000–10,000 points of varying density), the teacher's
-targets carried to G's samples by the same barycentric weights. ``--self-supervision`` adds
-``‖G(E(x), swung(x)) − x‖²``, with ``swung(x)`` x's extremities turned by ARAP
-(:mod:`iep_train.self_supervision`), no label either. ``--no-gan`` drops both discriminators
-and their terms. D_Lap judges 60 Poisson-disk points over the whole smoothed mesh
+targets carried to G's samples by the same barycentric weights; with ``--topologies``, G's
+shape sources are the vertices of one of several topologies of the training surface (its own,
+decimations, remeshings: :mod:`iep_train.data.retopology`), carried the same way.
+``--self-supervision`` adds ``‖G(E(x), swung(x)) − x‖²``, with ``swung(x)`` x's extremities
+turned by ARAP (:mod:`iep_train.self_supervision`), no label either. ``--no-gan`` drops both
+discriminators and their terms. D_Lap judges 60 Poisson-disk points over the whole smoothed mesh
 (``--dlap-patches``: four local patches instead).
 
 A run folder holds ``config.json`` (the full config, written at the start), ``checkpoint.pt``
@@ -253,22 +255,30 @@ class Trainer:
 
     def teacher_pose_sources(self, pose: Tensor) -> Tensor:
         """What E sees of the pose sources under the teacher: random surface samples with
-        ``resample``, else their vertices in a random order, a random half to all of them (a
-        ``subsample_fraction`` of them with ``subsample``)."""
+        ``resample``; with ``topologies``, half the time those and else a random half to all of
+        one topology's vertices in a random order; else their vertices in a random order, a
+        random half to all of them (a ``subsample_fraction`` of them with ``subsample``)."""
         c = self.config
-        if c.resample:
+        if c.resample or (c.topologies and self.batches.rng.random() < 0.5):
             return at(pose, self.batches.surface_samples(*c.resample_points))
+        if c.topologies:
+            return at(pose, self.batches.retopology(0.5, 1))
         fraction = c.subsample_fraction if c.subsample else (0.5, 1)
         return pose[:, self.batches.vertex_subset(*fraction)]
 
     def generator_points(self) -> Callable[[Tensor], Tensor]:
         """What G sees of this iteration's meshes ``[B, N, 3]`` (and where its per-vertex
-        losses are read): every vertex, one random subset of them with ``subsample``, or random
-        surface samples with ``resample`` (so that a per-vertex quantity, the teacher's targets
-        included, carries over exactly)."""
+        losses are read): every vertex, one random subset of them with ``subsample``, random
+        surface samples with ``resample``, or the vertices of one of the surface's topologies
+        with ``topologies`` (so that a per-vertex quantity, the teacher's targets included,
+        carries over exactly)."""
         c = self.config
-        if c.resample:
-            where = self.batches.surface_samples(*c.resample_points)
+        if c.resample or c.topologies:
+            where = (
+                self.batches.surface_samples(*c.resample_points)
+                if c.resample
+                else self.batches.retopology()
+            )
             return lambda meshes: at(meshes, where)
         if c.subsample:
             keep = self.batches.vertex_subset(*c.subsample_fraction)

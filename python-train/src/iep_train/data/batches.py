@@ -10,6 +10,7 @@ from torch import Tensor
 from iep_train.config import TrainConfig
 from iep_train.data import bounding_box_centre
 from iep_train.data.layouts import DataSpec, training_set
+from iep_train.data.retopology import Retopology, retopologies
 
 
 def normalisation_scale(meshes: np.ndarray) -> float:
@@ -46,6 +47,10 @@ class Batches:
         self.face_areas = np.linalg.norm(np.cross(edges[:, 0], edges[:, 1]), axis=1)
         self.face_centroids = corners.mean(axis=1)
         self.rng = np.random.default_rng([config.seed, rank])
+        #: With ``topologies``: the training surface's topologies, its own first.
+        self.retopologies: list[Retopology] = []
+        if config.topologies:
+            self.retopologies = retopologies(meshes[0].numpy(), self.faces, config.seed)
         self.batch_size = config.batch_size
         self.pairs: dict[tuple[int, str], int] = {}
         if config.supervised:
@@ -83,6 +88,21 @@ class Batches:
             torch.from_numpy(bary.astype(np.float32)).to(device),
         )
 
+    def retopology(self, low: float = 1, high: float = 1) -> tuple[Tensor, Tensor]:
+        """The vertices of one of the training surface's :attr:`retopologies` for every mesh of
+        a batch at once: between ``low`` and ``high`` of them (fractions), in a random order.
+        Each topology is drawn with a chance inverse to its vertex count, so that each gets the
+        same share of G's per-vertex work. Returns corners and weights for :func:`at`."""
+        inverse = np.array([1 / len(t) for t in self.retopologies])
+        topology = self.retopologies[self.rng.choice(len(inverse), p=inverse / inverse.sum())]
+        n = len(topology)
+        keep = self.rng.permutation(n)[: int(self.rng.integers(int(low * n), int(high * n) + 1))]
+        device = self.meshes.device
+        return (
+            torch.from_numpy(topology.corners[keep]).to(device),
+            torch.from_numpy(topology.weights[keep]).to(device),
+        )
+
     def draw(self) -> tuple[Tensor, Tensor, Tensor | None]:
         """Pose sources, shape sources and (supervised only) ground truth ``[B, N, 3]``."""
         n = len(self.meshes)
@@ -100,7 +120,8 @@ class Batches:
 
 
 def at(vertices: Tensor, samples: tuple[Tensor, Tensor]) -> Tensor:
-    """Points ``[B, m, 3]`` of meshes ``[B, N, 3]`` at :meth:`Batches.surface_samples`: each a
+    """Points ``[B, m, 3]`` of meshes ``[B, N, 3]`` at :meth:`Batches.surface_samples` (or
+    :meth:`Batches.retopology`): each a
     barycentric combination of one face's corners (so any per-vertex quantity of the topology,
     a teacher's target included, carries over exactly)."""
     corners, weights = samples
