@@ -441,6 +441,14 @@ def test_surface_area_closed_form() -> None:
     assert iep_geom.surface_area(v * 2, f) == pytest.approx(4 * 2.0 * 1.5)
 
 
+def test_area_scale_brings_a_pose_source_to_an_area_and_leaves_points_alone() -> None:
+    v, f = grid(4, 3, 0.5)  # area 3
+    assert iep_geom.area_scale(v, f, 12.0) == pytest.approx(2.0)
+    assert iep_geom.area_scale(v * 3, f, 3.0) == pytest.approx(1 / 3)
+    assert iep_geom.area_scale(v, None, 12.0) == 1.0  # a point set has no area
+    assert iep_geom.area_scale(v, f, 0.0) == 1.0
+
+
 def test_a_write_that_runs_out_of_room_says_so_and_keeps_the_previous_file(tmp_path) -> None:
     """Under a file-size limit (``ulimit -f``; a full disk fails the same way) saving a mesh
     fails with "no space", the file written before is intact and no partial file remains."""

@@ -276,6 +276,20 @@ pub(crate) fn surface_area(v: Positions<'_>, f: Faces<'_>) -> PyResult<f64> {
     Ok(mesh(&v, &f)?.area())
 }
 
+/// area_scale(P, FP, area) -> float: the factor that brings the pose source (P, FP), or the
+/// point set P where FP is None, to `area` about any centre (√(area / its area); 1 for a point
+/// set): the one rule by which the registration and the model's pose-code fit match a pose
+/// source at the shape source's size.
+#[pyfunction]
+#[pyo3(signature = (p, fp, area))]
+pub(crate) fn area_scale(p: Positions<'_>, fp: Option<Faces<'_>>, area: f64) -> PyResult<f64> {
+    let surface = match fp {
+        Some(fp) => iep_geom::Surface::of_mesh(&mesh(&p, &fp)?),
+        None => iep_geom::Surface::of_points(&positions(&p, "P")?),
+    };
+    Ok(surface.scale_to(area))
+}
+
 /// edge_length_error(A, B, F) -> float: the mean over edges of |ℓ_A − ℓ_B| / ℓ_B (B is the
 /// reference, the ground truth in an evaluation).
 #[pyfunction]

@@ -52,6 +52,7 @@ fn iep_geom_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(frame::unit_factor, m)?)?;
     m.add_function(wrap_pyfunction!(functions::edge_length_error, m)?)?;
     m.add_function(wrap_pyfunction!(functions::surface_area, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::area_scale, m)?)?;
     m.add_function(wrap_pyfunction!(functions::load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(functions::load_points, m)?)?;
     m.add_function(wrap_pyfunction!(functions::save_mesh_py, m)?)?;

@@ -150,9 +150,10 @@ impl Registration {
         }
         let centre = bounding_box_center(onto.vertices());
         let offset = centre - bounding_box_center(start);
-        let scale = match onto.area() {
-            Some(area) if self.options.match_area && area > 0.0 => (self.area / area).sqrt(),
-            _ => 1.0,
+        let scale = if self.options.match_area {
+            onto.scale_to(self.area)
+        } else {
+            1.0
         };
         let onto = Scaled {
             surface: onto,

@@ -130,6 +130,25 @@ impl Surface {
         self.area
     }
 
+    /// The factor that brings this surface to `area` about any centre: `√(area / own area)`,
+    /// and 1 for a point set (it has no area) or where either area is not positive. The one
+    /// rule by which a pose source is matched at the shape source's size (the registration,
+    /// the model's pose-code fit).
+    ///
+    /// ```
+    /// use iep_geom::surface::Surface;
+    /// let sphere = iep_geom::primitives::icosphere(2);
+    /// let area = sphere.area();
+    /// assert!((Surface::of_mesh(&sphere).scale_to(4.0 * area) - 2.0).abs() < 1e-9);
+    /// assert_eq!(Surface::of_points(sphere.positions()).scale_to(4.0 * area), 1.0);
+    /// ```
+    pub fn scale_to(&self, area: f64) -> f64 {
+        match self.area {
+            Some(own) if own > 0.0 && area > 0.0 => (area / own).sqrt(),
+            _ => 1.0,
+        }
+    }
+
     /// The point of the surface nearest to `p`; with `facing = Some((n, min_cos))`, the
     /// nearest on a face whose normal is within `acos(min_cos)` of `n`, among the few nearest
     /// faces (none if none of them is). A point set's points have no normals and always match.
