@@ -127,8 +127,9 @@ def test_iep_refines_the_models_result_by_default(
 ) -> None:
     """Without --no-refine the model's result is refined: the correspondence transfer of the
     raw result onto the shape source with the refinement's options, for shapes of either
-    topology (with --no-register; by default the refined result is then registered onto the
-    pose source and refined again, which keeps the shape source's edges too)."""
+    topology (with --no-fit and --no-register; by default the pose code is fitted first and
+    the refined result is then registered onto the pose source and refined again, which keeps
+    the shape source's edges too)."""
     model = fixtures / "model.pt"
     pose_path = REPO / "assets" / "a.obj"
     pose, _ = iep_geom.load_mesh(pose_path)
@@ -136,7 +137,7 @@ def test_iep_refines_the_models_result_by_default(
         out = tmp_path / f"refined_{shape_path.stem}.obj"
         args = ["transfer", "--method", "model", "--model", str(model), "--device", "cpu"]
         files = ["--pose", str(pose_path), "--shape", str(shape_path)]
-        run = iep(*args, "--no-register", *files, "--out", str(out))
+        run = iep(*args, "--no-fit", "--no-register", *files, "--out", str(out))
         assert run.returncode == 0, run.stderr
         registered_out = tmp_path / f"registered_{shape_path.stem}.obj"
         run = iep(*args, *files, "--out", str(registered_out))
@@ -187,6 +188,7 @@ def test_iep_transfer_over_a_folder_interpolate_and_swap(
         "transfer",
         "--model",
         model,
+        "--no-fit",
         "--no-register",
         "--pose",
         str(poses / "a.obj"),
@@ -369,7 +371,7 @@ def test_iep_info_json_is_the_models_metadata(fixtures: Path) -> None:
     [
         ("truncated.pt", "not a TorchScript model"),
         ("no_contract.pt", "no working `metadata` method"),
-        ("format99.pt", "model format 99, but this iep-infer reads format 1"),
+        ("format99.pt", "model format 99, but this iep-infer reads format 2"),
         (
             "bad_output.pt",
             f"expected shape [1, {CPU.pose_dim}] float32, found [1, {CPU.pose_dim + 1}]",
@@ -562,9 +564,9 @@ def test_python_transfer_is_the_pipeline_iep_transfer_runs(
     fixtures: Path, small_shape: Path, tmp_path: Path
 ) -> None:
     """``iep_train.transfer`` makes what ``iep transfer`` makes with the same options: the
-    geometric transfer where the faces are shared, the model refined or raw where not, a
-    point set through the model, meshes in another frame (detected or given), and the same
-    refusal of the geometric method on other faces."""
+    geometric transfer where the faces are shared, the model refined or raw, fitted or not,
+    where not, a point set through the model, meshes in another frame (detected or given), and
+    the same refusal of the geometric method on other faces."""
     import iep_train
 
     model = str(fixtures / "model.pt")
@@ -577,20 +579,22 @@ def test_python_transfer_is_the_pipeline_iep_transfer_runs(
         v, f = iep_geom.load_mesh(mesh)
         iep_geom.save_mesh(turned, v @ smpl.T, f)
     given = ["--up", "+y", "--front", "+z"]
+    # The fixture model is untrained: its pose-code fit (a few dozen Adam steps) carries a
+    # float's rounding to centimetres, so these cases leave it out; the bundled model's fit is
+    # compared below.
+    fixture = ["--model", model, "--no-fit"]
+    unfitted = {"model": model, "fit": False}
     cases = [
         (a, b, [], {}),
-        (a, small_shape, ["--model", model], {"model": model}),
+        (a, small_shape, fixture, unfitted),
         (a, small_shape, ["--model", model, "--no-refine"], {"model": model, "refine": False}),
-        (a, small_shape, ["--model", model, "--no-register"], {"model": model, "register": False}),
-        (points, small_shape, ["--model", model], {"model": model}),
-        (a, b, ["--model", model, "--method", "model"], {"model": model, "method": "model"}),
-        (a_smpl, shape_smpl, ["--model", model], {"model": model}),
-        (
-            a_smpl,
-            shape_smpl,
-            ["--model", model, *given],
-            {"model": model, "up": "+y", "front": "+z"},
-        ),
+        (a, small_shape, [*fixture, "--no-register"], {**unfitted, "register": False}),
+        (points, small_shape, fixture, unfitted),
+        (a, b, [*fixture, "--method", "model"], {**unfitted, "method": "model"}),
+        (a_smpl, shape_smpl, fixture, unfitted),
+        (a_smpl, shape_smpl, [*fixture, *given], {**unfitted, "up": "+y", "front": "+z"}),
+        # The bundled model, fitted: within the fit's own rounding (a millimetre or two).
+        (a, b, ["--method", "model"], {"method": "model"}),
     ]
     for k, (pose, shape, flags, options) in enumerate(cases):
         out = tmp_path / f"cli_{k}.obj"
@@ -599,7 +603,11 @@ def test_python_transfer_is_the_pipeline_iep_transfer_runs(
         cli, cli_faces = iep_geom.load_mesh(out)
         got, faces = iep_train.transfer(pose, shape, **options)
         np.testing.assert_array_equal(faces, cli_faces)
-        np.testing.assert_allclose(got, cli, rtol=0, atol=2e-5, err_msg=f"case {k}: {flags}")
+        atol = 5e-3 if k == len(cases) - 1 else 2e-5
+        np.testing.assert_allclose(got, cli, rtol=0, atol=atol, err_msg=f"case {k}: {flags}")
+    # The last case's fit moves the result by far more than that tolerance.
+    unfitted_b, _ = iep_train.transfer(a, b, method="model", fit=False)
+    assert np.abs(unfitted_b - cli).max() > 5 * 5e-3
     # Arrays are taken as files are.
     v, f = iep_geom.load_mesh(a)
     got, _ = iep_train.transfer((v, f), iep_geom.load_mesh(b))

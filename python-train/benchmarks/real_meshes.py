@@ -3,9 +3,9 @@
 - the two SMPL bodies of Neural Pose Transfer's demo (SMPL's frame: y up, facing +z): each
   one's pose on the other, the shape source's vertices shuffled so that the model must be
   used, against the geometric transfer's answer for the pair (they share SMPL's faces): "b
-  unchanged", the model with the meshes taken as they are (``up="+z", front="-y"``, no
-  registration: iep before frames), with frames detected, and with frames and registration
-  (the default);
+  unchanged", the model with the meshes taken as they are (``up="+z", front="-y"``, no fit
+  and no registration: iep before frames), with frames detected, refined, registered, fitted
+  (the pose-code fit), and fitted and registered (the default);
 - CesiumMan (a stylised low-poly glTF figure, 2,338 vertices, metres, y up, facing +z): its
   own walk on its bind pose, shuffled, against the geometric answer, frames detected and given;
 - without any correspondence: each of these poses on MakeHuman's base mesh (13,380 vertices,
@@ -17,7 +17,7 @@
 Each mesh's detected up and front first; a picture of the transfers without an answer to
 ``--out``.
 
-    .venv/bin/python python-train/benchmarks/real_meshes.py [--out docs/real_meshes.png]
+    .venv/bin/python python-train/benchmarks/real_meshes.py [--out docs/real_meshes.png] [--model M]
 """
 
 from __future__ import annotations
@@ -44,12 +44,15 @@ MESHES = {
 }
 
 
-def with_answers(meshes: dict) -> None:
+def with_answers(meshes: dict, model: Path | None) -> None:
+    plain = {"fit": False, "register": False}
     rows = {
-        "model, taken as they are": {"up": "+z", "front": "-y", "register": False},
-        "model, frames detected, refined": {"register": False},
-        "model, frames detected, registered (default)": {},
-        "model, frames given (+y, +z), registered": {"up": "+y", "front": "+z"},
+        "model, taken as they are": {"up": "+z", "front": "-y", **plain},
+        "model, frames detected, refined": plain,
+        "model, frames detected, registered": {"fit": False},
+        "model, frames detected, fitted, refined": {"register": False},
+        "model, frames detected, fitted, registered (default)": {},
+        "model, frames given (+y, +z), fitted, registered": {"up": "+y", "front": "+z"},
     }
     for pose_name, shape_name in (
         ("13_643", "14_664"),
@@ -65,13 +68,13 @@ def with_answers(meshes: dict) -> None:
         print("|---|---|---|")
         print(f"| b unchanged | {cm * unchanged:.1f} cm | 0 |")
         for row, options in rows.items():
-            v, _ = iep_train.transfer(pose, shape, **options)
+            v, _ = iep_train.transfer(pose, shape, model=model, **options)
             d = iep_geom.disentanglement_error(v, answer)
             edges = iep_geom.edge_length_error(v, shape[0], shape[1])
             print(f"| {row} | {cm * d:.1f} cm ({d / unchanged:.2f}×) | {100 * edges:.1f} % |")
 
 
-def without_answers(meshes: dict) -> list:
+def without_answers(meshes: dict, model: Path | None) -> list:
     print("\nno correspondence, no answer: distance to the pose source's surface (scaled to b)")
     print("| pose source | shape source | b unchanged | model, default | edge-length error to b |")
     print("|---|---|---|---|---|")
@@ -83,7 +86,7 @@ def without_answers(meshes: dict) -> list:
             if pose_name.startswith(shape_name.partition("_")[0]):
                 continue
             pose = meshes[pose_name]
-            v, f = iep_train.transfer(pose, shape)
+            v, f = iep_train.transfer(pose, shape, model=model)
             unchanged = surface_distance(shape[0], pose, shape)
             d = surface_distance(v, pose, shape)
             edges = iep_geom.edge_length_error(v, *shape)
@@ -104,13 +107,14 @@ def without_answers(meshes: dict) -> list:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, help="a PNG of the transfers without answers")
+    parser.add_argument("--model", type=Path, help="the model (default: the bundled one)")
     args = parser.parse_args()
     meshes = {name: iep_geom.load_mesh(REAL / f"{name}.obj") for name in MESHES}
     for name, (v, f) in meshes.items():
         rotation = iep_geom.frame_rotation(v, f)
         print(f"{name}: up {rotation[2].round(3)}, front {(-rotation[1]).round(3)}")
-    with_answers(meshes)
-    picture = without_answers(meshes)
+    with_answers(meshes, args.model)
+    picture = without_answers(meshes, args.model)
     if args.out:
         render_grid(picture, args.out, columns=6)
         print(f"wrote {args.out}")

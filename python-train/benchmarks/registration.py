@@ -1,13 +1,14 @@
-"""Test-time registration across topologies: the pose source on the 2,500-vertex topology and
-the shape source on the 6,890-vertex one, and the reverse, so that the model must be used.
+"""The steps after the network across topologies (the pose-code fit and the test-time
+registration): the pose source on the 2,500-vertex topology and the shape source on the
+6,890-vertex one, and the reverse, so that the model must be used.
 
 ``--pairs`` pairs of held-out synthetic bodies (subjects drawn with a seed no training set
 uses, named poses at random); the ground truth is the shape source's subject in the pose
 source's pose. Rows: "shape unchanged", the geometric transfer on the same bodies with
 correspondence (both on 6,890 vertices), and ``iep_train.transfer`` with the bundled model,
-refined (``register=False``) and registered (the default). Mean vertex distance to the ground
-truth after bounding-box centring, mean relative edge-length error, and seconds a pair on
-``--threads`` threads (the registration's factorisation included).
+refined, registered, fitted (``fit``), and fitted and registered (the default). Mean vertex
+distance to the ground truth after bounding-box centring, mean relative edge-length error, and
+seconds a pair on ``--threads`` threads (the registration's factorisation included).
 
     .venv/bin/python python-train/benchmarks/registration.py [--pairs 6] [--threads 1]
 """
@@ -71,9 +72,15 @@ def main() -> None:
             pair["pose_same"], *pair["shape"]
         ),
         "model, refined": lambda pair: iep_train.transfer(
-            pair["pose"], pair["shape"], register=False
+            pair["pose"], pair["shape"], fit=False, register=False
         )[0],
         "model, refined and registered": lambda pair: iep_train.transfer(
+            pair["pose"], pair["shape"], fit=False
+        )[0],
+        "model, fitted and refined": lambda pair: iep_train.transfer(
+            pair["pose"], pair["shape"], register=False
+        )[0],
+        "model, fitted, refined and registered (the default)": lambda pair: iep_train.transfer(
             pair["pose"], pair["shape"]
         )[0],
     }

@@ -133,6 +133,38 @@ def test_the_pose_pca_is_over_every_training_mesh_encoded_in_chunks(exported) ->
     np.testing.assert_allclose(pca["mean"], expected["mean"], rtol=1e-5, atol=1e-7)
 
 
+def chamfer(a: np.ndarray, b: np.ndarray) -> float:
+    """The mean squared nearest-point distance from ``a`` to ``b`` plus the one back."""
+    from scipy.spatial import cKDTree
+
+    there, _ = cKDTree(b).query(a)
+    back, _ = cKDTree(a).query(b)
+    return float((there**2).mean() + (back**2).mean())
+
+
+def test_the_pose_fit_brings_the_decoded_shape_onto_the_target(exported) -> None:
+    # The target: the shape re-posed by another code, moved and made 1.5× larger; the fit,
+    # told the scale, starts from a third code and lands nearer it.
+    model = load(exported[0])
+    g = torch.Generator().manual_seed(4)
+    shape = torch.randn(1, 900, 3, generator=g)
+    with torch.no_grad():
+        codes = model.encode_pose(torch.randn(2, 900, 3, generator=g))
+        target = model.decode(codes[:1], shape)
+    target = (target - centre(target)) * 1.5 + torch.tensor([3.0, -1.0, 2.0])
+    start = codes[1:]
+    fitted = model.fit_pose(start, shape, target, 1 / 1.5)
+    assert fitted.shape == start.shape
+    with torch.no_grad():
+        goal = (target - centre(target)) / 1.5 + centre(shape)
+        before = chamfer(model.decode(start, shape)[0].numpy(), goal[0].numpy())
+        after = chamfer(model.decode(fitted, shape)[0].numpy(), goal[0].numpy())
+    assert after < 0.5 * before, (before, after)
+    # It needs autograd.
+    with torch.no_grad(), pytest.raises(RuntimeError, match="require grad"):
+        model.fit_pose(start, shape, target, 1.0)
+
+
 def test_bad_shapes_are_refused(exported) -> None:
     model = load(exported[0])
     with pytest.raises(torch.jit.Error, match=r"\[B, N, 3\]"):

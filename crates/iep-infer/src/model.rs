@@ -15,7 +15,7 @@ use crate::pose::PoseCode;
 /// points, which one point cannot (libtorch fails on it with no useful message).
 pub const MIN_VERTICES: usize = 3;
 /// The metadata `format` this version reads.
-pub const FORMAT: i64 = 1;
+pub const FORMAT: i64 = 2;
 
 /// A TorchScript model that follows the model contract (`docs/MODEL_CONTRACT.md`), in eval mode,
 /// without gradient tracking. `Send + Sync`: it can be moved to, or shared with, a background
@@ -50,7 +50,8 @@ impl std::fmt::Debug for Model {
 impl Model {
     /// Loads a model onto `device` and checks it against the contract: a TorchScript archive
     /// whose `metadata()` is the contract's JSON in [`FORMAT`], and whose `encode_pose`,
-    /// `decode` and `forward` run on a small probe with the contract's output shapes.
+    /// `decode`, `forward` and `fit_pose` run on a small probe with the contract's output
+    /// shapes.
     pub fn load(path: impl AsRef<Path>, device: Device) -> Result<Model> {
         let path = path.as_ref().to_path_buf();
         let device = device.check()?;
@@ -200,17 +201,52 @@ impl Model {
         Ok(out)
     }
 
+    /// `code` fitted so that `shape` re-posed by it lies on the points `target` (the pose
+    /// source, where the model reads it) scaled by `scale` to the shape source's size: the
+    /// contract's `fit_pose`, a few dozen gradient steps on the code through the generator
+    /// (docs/MODEL_CONTRACT.md). The pipeline runs it before refining
+    /// ([`crate::Settings::fit`]).
+    pub fn fit_pose(
+        &self,
+        code: &PoseCode,
+        shape: &Mesh,
+        target: &[Vec3],
+        scale: f64,
+    ) -> Result<PoseCode> {
+        let inputs = vec![
+            IValue::Tensor(self.codes(std::slice::from_ref(code))?),
+            IValue::Tensor(self.vertices(&[shape])?),
+            IValue::Tensor(self.points(&[target])?),
+            IValue::Double(scale),
+        ];
+        // With autograd: the fit differentiates the generator.
+        let z = self.run("fit_pose", &inputs, true)?;
+        self.expect_shape(&z, "fit_pose's result", &[1, self.pose_dim()])?;
+        Ok(PoseCode(to_vec(&z)?))
+    }
+
     fn pose_dim(&self) -> usize {
         self.metadata.pose_dim
     }
 
-    /// Runs `method` without gradient tracking; libtorch errors become [`InferError::Torch`].
+    /// Runs `method` on tensors without gradient tracking.
     fn call(&self, method: &str, inputs: &[Tensor]) -> Result<Tensor> {
         let inputs: Vec<IValue> = inputs
             .iter()
             .map(|t| IValue::Tensor(t.shallow_clone()))
             .collect();
-        match tch::no_grad(|| self.module.method_is(method, &inputs))? {
+        self.run(method, &inputs, false)
+    }
+
+    /// Runs `method`, with gradient tracking where `autograd`; libtorch errors become
+    /// [`InferError::Torch`].
+    fn run(&self, method: &str, inputs: &[IValue], autograd: bool) -> Result<Tensor> {
+        let out = if autograd {
+            self.module.method_is(method, inputs)?
+        } else {
+            tch::no_grad(|| self.module.method_is(method, inputs))?
+        };
+        match out {
             IValue::Tensor(t) => Ok(t),
             _ => Err(InferError::Torch(format!(
                 "{method} did not return a tensor"
@@ -323,6 +359,8 @@ impl Model {
         let code = self.encode_pose(&pose).map_err(missing("encode_pose"))?;
         self.decode(&code, &shape).map_err(missing("decode"))?;
         self.transfer(&pose, &shape).map_err(missing("forward"))?;
+        self.fit_pose(&code, &shape, pose.positions(), 1.0)
+            .map_err(missing("fit_pose"))?;
         Ok(())
     }
 }

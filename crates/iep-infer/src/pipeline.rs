@@ -24,6 +24,11 @@ pub struct Settings {
     /// Whether the model's results are refined onto the shape source
     /// ([`TransferOptions::REFINE`]: its own edges, the result's pose).
     pub refine: bool,
+    /// Whether [`Pipeline::transfer`] first fits the model's pose code to the pose source's
+    /// surface ([`Model::fit_pose`], the pose source matched at the shape source's area by
+    /// [`Surface::scale_to`]) and decodes that code. A raw result (`refine` off) is the
+    /// network's alone: never fitted.
+    pub fit: bool,
     /// Whether a refined result of [`Pipeline::transfer`] is then registered onto the pose
     /// source's surface ([`Registration`], b as the rest shape) and refined again. A raw
     /// result (`refine` off) is never registered.
@@ -39,12 +44,13 @@ pub struct Settings {
 }
 
 impl Default for Settings {
-    /// What the command line does without options: auto, refined and registered, the bundled
-    /// model on the best device, frames detected.
+    /// What the command line does without options: auto, fitted, refined and registered, the
+    /// bundled model on the best device, frames detected.
     fn default() -> Settings {
         Settings {
             method: Method::Auto,
             refine: true,
+            fit: true,
             register: true,
             model: ModelSource::Bundled,
             device: Device::best_available(),
@@ -207,19 +213,31 @@ impl Pipeline {
             (Route::Model, PoseSource::Mesh(mesh)) => {
                 let model = self.needed_model()?;
                 let canonical_pose = self.canonical_pose(mesh, &model)?;
-                let (placement, shape) = self.canonical(&model)?;
-                let raw = model.transfer(&canonical_pose, &shape)?;
-                let result = self.finish(self.back(placement, &raw)?)?;
-                self.register(&model, result, || Ok(Surface::of_mesh(&canonical_pose)))
+                let code = model.encode_pose(&canonical_pose)?;
+                self.through_model(&model, code, &Surface::of_mesh(&canonical_pose))
             }
             (Route::Model, PoseSource::Points(points)) => {
                 let model = self.needed_model()?;
-                let code = self.encode(pose)?;
-                let result = self.decode(&code)?;
                 let placed = self.points_placement(points, &model)?.to_model(points);
-                self.register(&model, result, || Ok(Surface::of_points(&placed)))
+                let code = model.encode_points(&placed)?;
+                self.through_model(&model, code, &Surface::of_points(&placed))
             }
         }
+    }
+
+    /// The shape source re-posed by the pose source's `code`: fitted to the pose source's
+    /// `surface` (where `model` reads it), decoded, refined and registered onto that surface,
+    /// each as the settings say.
+    fn through_model(&mut self, model: &Model, code: PoseCode, surface: &Surface) -> Result<Mesh> {
+        let code = if self.settings.fit && self.settings.refine {
+            let (_, shape) = self.canonical(model)?;
+            let scale = surface.scale_to(shape.area());
+            model.fit_pose(&code, &shape, surface.vertices(), scale)?
+        } else {
+            code
+        };
+        let result = self.decode(&code)?;
+        self.register(model, result, surface)
     }
 
     /// The model's pose code of `pose`.
@@ -324,16 +342,11 @@ impl Pipeline {
         Ok(Placement::new(frame, points, model))
     }
 
-    /// A refined result registered onto the pose source's surface (made by `surface`, where
+    /// A refined result registered onto the pose source's `surface` (where
     /// `model` reads it) and refined again, as the settings say. The fit runs where the model
     /// reads the shape source (so that it turns and scales with its inputs); the registration
     /// is factored for the shape source placed there the first time.
-    fn register(
-        &mut self,
-        model: &Model,
-        result: Mesh,
-        surface: impl FnOnce() -> Result<Surface>,
-    ) -> Result<Mesh> {
+    fn register(&mut self, model: &Model, result: Mesh, surface: &Surface) -> Result<Mesh> {
         if !(self.settings.refine && self.settings.register) {
             return Ok(result);
         }
@@ -345,7 +358,7 @@ impl Pipeline {
         }
         let registration = self.registration.as_ref().expect("just made");
         let fitted: Vec<Vec3> = registration
-            .fit(&placement.to_model(result.positions()), &surface()?)
+            .fit(&placement.to_model(result.positions()), surface)
             .map_err(InferError::Transfer)?;
         self.finish(
             self.shape

@@ -1,6 +1,8 @@
-//! The pipeline's registration with the bundled model: on by default, it brings the refined
-//! result onto the pose source's surface while keeping the shape source's edges; it moves with
-//! the shape source; `register: false` leaves the refined result as it was.
+//! The pipeline's steps around the network with the bundled model, both on by default: the
+//! pose-code fit brings the decoded result nearer the pose source's surface than the encoder's
+//! code does, for a mesh and for a point set, keeping the shape source's edges; the
+//! registration brings the refined result onto that surface, keeping the edges too, and moves
+//! with the shape source; switched off, each leaves the result as it was.
 
 mod common;
 
@@ -9,8 +11,9 @@ use iep_geom::glam::Vec3;
 use iep_geom::{Axes, Mesh, Surface, bounding_box_center, edge_length_error};
 use iep_infer::{Pipeline, PoseSource};
 
-fn pipeline(shape: Mesh, register: bool) -> Pipeline {
-    common::pipeline(shape, Axes::default(), register)
+/// Fitted and registered (the default path), or refined alone.
+fn pipeline(shape: Mesh, full: bool) -> Pipeline {
+    common::pipeline(shape, Axes::default(), full, full)
 }
 
 /// The mean distance from `result`'s vertices to `pose`'s surface, their bounding boxes'
@@ -31,19 +34,46 @@ fn off_surface(result: &Mesh, pose: &Mesh) -> f32 {
         / p.len() as f32
 }
 
+/// The mean distance from `result`'s vertices to `pose`'s surface and back (vertices to the
+/// nearest point of the other), their bounding boxes' centres put together.
+fn chamfer(result: &Mesh, pose: &Mesh) -> f32 {
+    (off_surface(result, pose) + off_surface(pose, result)) / 2.0
+}
+
+#[test]
+fn the_fit_brings_the_result_nearer_the_pose_source_keeping_the_body() {
+    // b's pose put on a: the model's route is forced, and a's body is what must be kept.
+    let (a, b) = (mesh("a.obj"), mesh("b.obj"));
+    let onto_a = |fit| common::pipeline(a.clone(), Axes::default(), fit, false);
+    for pose in [
+        PoseSource::from(b.clone()),
+        PoseSource::Points(b.positions().to_vec()),
+    ] {
+        let encoded = onto_a(false).transfer(&pose).unwrap();
+        let fitted = onto_a(true).transfer(&pose).unwrap();
+        let (before, after) = (chamfer(&encoded, &b), chamfer(&fitted, &b));
+        assert!(after < 0.9 * before, "{before} → {after}");
+        let edges = |m: &Mesh| edge_length_error(m, &a).unwrap();
+        assert!(edges(&fitted) < 1.5 * edges(&encoded).max(0.01));
+    }
+}
+
 #[test]
 fn registration_brings_the_result_onto_the_pose_source_keeping_the_body() {
     let (a, b) = (mesh("a.obj"), mesh("b.obj"));
     let pose = PoseSource::from(a.clone());
-    let refined = pipeline(b.clone(), false).transfer(&pose).unwrap();
-    let registered = pipeline(b.clone(), true).transfer(&pose).unwrap();
+    // The encoder's code, refined, and registered or not (after the fit, the bundled pair is
+    // already as near a's surface as b's body lets it be).
+    let onto_b = |register| common::pipeline(b.clone(), Axes::default(), false, register);
+    let refined = onto_b(false).transfer(&pose).unwrap();
+    let registered = onto_b(true).transfer(&pose).unwrap();
     let (before, after) = (off_surface(&refined, &a), off_surface(&registered, &a));
     assert!(after < 0.8 * before, "{before} → {after}");
     let edges = |m: &Mesh| edge_length_error(m, &b).unwrap();
     assert!(edges(&registered) < 1.5 * edges(&refined).max(0.01));
 
-    // A rigid motion of the shape source moves the registered result with it (between two
-    // turns that the frame detection does not snap).
+    // A rigid motion of the shape source moves the default path's result (fitted and
+    // registered) with it (between two turns that the frame detection does not snap).
     let [r1, r2] = turns(&b);
     let t = Vec3::new(0.3, 1.0, -2.0);
     let first = pipeline(moved(&b, r1, Vec3::ZERO), true)

@@ -14,7 +14,7 @@ use iep_infer::{Pipeline, PoseSource};
 
 /// The model's route, refined, not registered (its frames alone), on `shape`, with `axes`.
 fn pipeline(shape: iep_geom::Mesh, axes: Axes) -> Pipeline {
-    common::pipeline(shape, axes, false)
+    common::pipeline(shape, axes, false, false)
 }
 
 /// Float noise of a model run and a refinement (the model is not bit-for-bit equivariant under
@@ -105,17 +105,19 @@ fn meshes_in_other_units_get_the_result_in_theirs() {
     let scaled =
         |m: &iep_geom::Mesh, by: f64| moved(m, DMat3::from_diagonal(DVec3::splat(by)), Vec3::ZERO);
     let pose = PoseSource::from(a.clone());
-    let ours = common::pipeline(b.clone(), Axes::default(), true)
+    let ours = common::pipeline(b.clone(), Axes::default(), true, true)
         .transfer(&pose)
         .unwrap();
-    let decimetres = common::pipeline(scaled(&b, 10.0), Axes::default(), true)
+    let decimetres = common::pipeline(scaled(&b, 10.0), Axes::default(), true, true)
         .transfer(&pose)
         .unwrap();
     let d = max_distance(&decimetres, &scaled(&ours, 10.0));
     assert!(d < 10.0 * TOLERANCE, "{d} dm");
-    let from_millimetres = common::pipeline(b, Axes::default(), true)
+    let from_millimetres = common::pipeline(b, Axes::default(), true, true)
         .transfer(&PoseSource::from(scaled(&a, 1000.0)))
         .unwrap();
+    // The pose-code fit's Adam steps (each a step of about its rate, whatever the gradient's
+    // size) carry the rounding of the unit change a little further than the other steps.
     let d = max_distance(&from_millimetres, &ours);
-    assert!(d < TOLERANCE, "{d}");
+    assert!(d < 2.5 * TOLERANCE, "{d}");
 }

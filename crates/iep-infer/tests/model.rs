@@ -180,7 +180,7 @@ fn another_format_is_refused() {
         matches!(
             err,
             InferError::Format {
-                expected: 1,
+                expected: iep_infer::FORMAT,
                 found: 99,
                 ..
             }

@@ -26,7 +26,8 @@ pub fn pipeline(shape: Arc<Mesh>, model: Option<Arc<Model>>, refine: bool, axes:
         Settings {
             method: Method::Auto,
             refine,
-            // The window decodes codes moved by its controls: no registration (yet).
+            // The window decodes codes moved by its controls: no fit and no registration (yet).
+            fit: false,
             register: false,
             model: model.map_or(ModelSource::None, ModelSource::Loaded),
             device: Device::Cpu,

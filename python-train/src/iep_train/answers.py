@@ -1,7 +1,8 @@
 """The answers an evaluation measures for a pair (pose source, shape source): the two trivial
 ones ("shape unchanged", "pose source copied"), the geometric transfer through vertex
-correspondence, an exported model's, and the steps ``iep`` takes after the network (the result
-refined onto the shape source's edges, and registered onto the pose source's surface). Each is
+correspondence, an exported model's, and the steps ``iep`` takes around the network (the pose
+code fitted to the pose source's surface, the result refined onto the shape source's edges,
+and registered onto the pose source's surface). Each is
 a :data:`Transfer`; :mod:`iep_train.evaluate` measures them, :mod:`iep_train.pipeline` runs
 them."""
 
@@ -94,6 +95,16 @@ def register(
     return refine(fitted, shape, faces)
 
 
+def fitted(model: ModelTransfer, pose_faces: np.ndarray | None) -> Transfer:
+    """``model`` with its pose code fitted to pose sources whose faces are ``pose_faces``
+    (points where None; :meth:`ModelTransfer.fit`)."""
+
+    def run(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
+        return model.fit(pose, pose_faces, shape, faces)
+
+    return run
+
+
 def registered(transfer: Transfer, pose_faces: np.ndarray) -> Transfer:
     """``transfer`` refined and registered (:func:`register`) onto pose sources whose faces are
     ``pose_faces``."""
@@ -124,8 +135,9 @@ def model_rows(
     pose_faces: np.ndarray | None = None,
 ) -> dict[str, tuple[Transfer, dict]]:
     """Each model's rows: raw and refined, and the same from a shuffled half of the pose
-    source where ``half``; registered too onto pose sources with ``pose_faces`` where given
-    (the cross-topology protocol)."""
+    source where ``half``; where ``pose_faces`` are given (the cross-topology protocol),
+    registered onto pose sources with those faces too, and for an exported model its pose
+    code fitted (:func:`fitted`), refined, and fitted and registered (what ``iep`` does)."""
     rows: dict[str, tuple[Transfer, dict]] = {}
     for name, (transfer, metadata) in models.items():
         inputs = {"": transfer}
@@ -136,10 +148,46 @@ def model_rows(
             rows[f"{name}{suffix}, refined"] = (refined(given), metadata)
         if pose_faces is not None:
             rows[f"{name}, registered"] = (registered(transfer, pose_faces), metadata)
+            if isinstance(transfer, ModelTransfer):
+                fit = fitted(transfer, pose_faces)
+                rows[f"{name}, fitted, refined"] = (refined(fit), metadata)
+                rows[f"{name}, fitted, registered"] = (registered(fit, pose_faces), metadata)
     return rows
 
 
-def load_model(path: Path) -> tuple[Transfer, dict]:
+class ModelTransfer:
+    """An exported model (the contract of :mod:`iep_train.export`) as a :data:`Transfer`: its
+    raw result, with :meth:`fit` beside it."""
+
+    def __init__(self, module: torch.jit.ScriptModule) -> None:
+        self.module = module
+
+    def __call__(self, pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            out = self.module(torch.from_numpy(pose[None]), torch.from_numpy(shape[None]))
+        return out[0].numpy()
+
+    def fit(
+        self,
+        pose: np.ndarray,
+        pose_faces: np.ndarray | None,
+        shape: np.ndarray,
+        faces: np.ndarray,
+    ) -> np.ndarray:
+        """The shape source re-posed by the pose source's code fitted to its surface (the
+        model's ``fit_pose``, the pose source matched at the shape source's area by
+        ``iep_geom.area_scale``; ``pose_faces`` None for a point set), as ``iep`` does before
+        refining."""
+        p, s = torch.from_numpy(pose[None]), torch.from_numpy(shape[None])
+        scale = iep_geom.area_scale(pose, pose_faces, iep_geom.surface_area(shape, faces))
+        with torch.no_grad():
+            code = self.module.encode_pose(p)
+        code = self.module.fit_pose(code, s, p, scale)
+        with torch.no_grad():
+            return self.module.decode(code, s)[0].numpy()
+
+
+def load_model(path: Path) -> tuple[ModelTransfer, dict]:
     """An exported model (the contract of :mod:`iep_train.export`) as a transfer function,
     and its metadata."""
     try:
@@ -150,10 +198,4 @@ def load_model(path: Path) -> tuple[Transfer, dict]:
     except (RuntimeError, ValueError, AttributeError) as e:
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ValueError(f"{path}: not an exported iep model: {first}") from e
-
-    def transfer(pose: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            out = model(torch.from_numpy(pose[None]), torch.from_numpy(shape[None]))
-        return out[0].numpy()
-
-    return transfer, metadata
+    return ModelTransfer(model), metadata

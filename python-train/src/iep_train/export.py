@@ -3,6 +3,12 @@
 - ``encode_pose(v [B,N,3]) -> [B,P]``: the global pose code;
 - ``decode(z [B,P], shape [B,M,3]) -> [B,M,3]``: the shape source re-posed by ``z``;
 - ``forward(pose, shape) = decode(encode_pose(pose), shape)``;
+- ``fit_pose(z [B,P], shape [B,M,3], target [B,T,3], scale: float) -> [B,P]``: the pose codes
+  fitted so that ``decode(z, shape)`` lies on the target's points (the pose source's, scaled
+  by ``scale`` about its bounding-box centre to the shape source's size and put at the shape
+  source's bounding-box centre, where results are): :data:`FIT_STEPS` Adam steps on ``z`` of
+  the sum of the two one-sided mean squared nearest-point distances, read on
+  :data:`FIT_POINTS` evenly spread points of each a step; run with autograd on;
 - ``metadata() -> str``: JSON with ``format``, ``pose_dim``, the network config, the training
   data and vertex count, the normalisation, the evaluation figures and ``pose_pca`` (``mean
   [P]``, ``components [K,P]``, ``std [K]`` over the training set's pose codes).
@@ -22,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import warnings
 from pathlib import Path
 
@@ -38,7 +45,12 @@ from iep_train.data.layouts import training_set
 from iep_train.model import CONFIGS, Encoder, Generator, ModelConfig
 
 #: Bumped on any change to the exported module's interface or metadata.
-FORMAT = 1
+FORMAT = 2
+#: The pose-code fit (``fit_pose``): Adam steps, their rate, and the points of the result and
+#: of the target each step reads (the distances are a product of the two counts).
+FIT_STEPS = 60
+FIT_RATE = 0.1
+FIT_POINTS = 800
 #: Training meshes encoded at a time for the pose PCA: E's features for all of a large set at
 #: once would not fit in memory (10,400 meshes of 2,500 vertices: 13 GB a layer).
 ENCODE_CHUNK = 64
@@ -55,6 +67,9 @@ class PoseTransferModel(nn.Module):
         self.generator = generator
         self.scale = scale
         self.metadata_json = metadata_json
+        self.fit_steps = FIT_STEPS
+        self.fit_rate = FIT_RATE
+        self.fit_points = FIT_POINTS
 
     def _centre(self, v: Tensor, name: str) -> Tensor:
         if v.dim() != 3 or v.size(2) != 3:
@@ -79,9 +94,50 @@ class PoseTransferModel(nn.Module):
         return self.decode(self.encode_pose(pose), shape)
 
     @torch.jit.export
+    def fit_pose(self, z: Tensor, shape: Tensor, target: Tensor, scale: float) -> Tensor:
+        """Pose codes ``[B, P]`` fitted so that ``decode(z, shape)`` lies on ``target``'s points
+        scaled by ``scale`` (see the module's documentation). Needs autograd on."""
+        centre = self._centre(shape, "shape")
+        if z.dim() != 2 or z.size(0) != shape.size(0) or target.size(0) != shape.size(0):
+            raise ValueError("z, shape and target must share B")
+        # The target where G answers: about the shape source's bounding-box centre, as the
+        # result is, so that the fit sees (and keeps) the result's place too.
+        goal = (target - self._centre(target, "target")) * scale + centre
+        z = z.detach()
+        moment = torch.zeros_like(z)
+        second = torch.zeros_like(z)
+        for step in range(self.fit_steps):
+            z = z.detach().requires_grad_(True)
+            seen = shape[:, _spread(shape.size(1), self.fit_points, step)]
+            result = self.generator(z, (seen - centre) / self.scale) * self.scale + centre
+            d = torch.cdist(result, goal[:, _spread(goal.size(1), self.fit_points, step)])
+            d = d.square()
+            loss = d.amin(dim=2).mean() + d.amin(dim=1).mean()
+            grad = torch.autograd.grad([loss], [z])[0]
+            if grad is None:
+                raise RuntimeError("fit_pose needs autograd on")
+            # Adam (β 0.9 and 0.999, bias-corrected), its rate falling to zero along a half
+            # cosine so that the last steps settle.
+            moment = 0.9 * moment + 0.1 * grad
+            second = 0.999 * second + 0.001 * grad.square()
+            m = moment / (1 - 0.9 ** (step + 1))
+            v = second / (1 - 0.999 ** (step + 1))
+            rate = self.fit_rate * 0.5 * (1 + math.cos(math.pi * step / self.fit_steps))
+            z = z.detach() - rate * m / (v.sqrt() + 1e-8)
+        return z.detach()
+
+    @torch.jit.export
     def metadata(self) -> str:
         """The contract's JSON metadata."""
         return self.metadata_json
+
+
+def _spread(n: int, count: int, step: int) -> Tensor:
+    """``count`` indices (all ``n`` where fewer) spread evenly over ``0..n`` and shifted by a
+    large stride each ``step``, so that the steps read different points."""
+    if count >= n:
+        return torch.arange(n)
+    return (torch.arange(count) * n // count + step * 7919) % n
 
 
 def pose_pca(codes: Tensor, components: int) -> dict[str, list]:

@@ -79,15 +79,18 @@ def transfer(
     method: str = "auto",
     model: str | PathLike | None = None,
     refine: bool = True,
+    fit: bool = True,
     register: bool = True,
     up: str | None = None,
     front: str | None = None,
 ) -> Mesh:
     """The shape source in the pose of the pose source, with the shape source's faces, as
     ``iep transfer`` makes it with the same options (``--method``, ``--model``,
-    ``--no-refine``, ``--no-register``, ``--up``, ``--front``): ``method`` is
+    ``--no-refine``, ``--no-fit``, ``--no-register``, ``--up``, ``--front``): ``method`` is
     ``"geometric"``, ``"model"`` or ``"auto"``; ``model`` (default: the bundled one) is loaded
-    only where the route needs it; the model's result is refined onto the shape source, then
+    only where the route needs it; the pose code is fitted to the pose source's surface
+    (``fit``: the model's ``fit_pose``; never for a raw result); the model's result is refined
+    onto the shape source, then
     registered onto the pose source's surface and refined again (``register``; never for a raw
     result); ``up`` and ``front`` ("+x" … "-z") are the meshes' axes where known, detected
     where not, and each input is scaled into the model's units by a power of ten
@@ -105,7 +108,11 @@ def transfer(
     pose_placement = _Placement(p, fp, up, front, reference)
     shape_placement = _Placement(s, fs, up, front, reference)
     pose_placed, shape_placed = pose_placement.to_model(p), shape_placement.to_model(s)
-    result = shape_placement.from_model(raw(pose_placed, shape_placed, fs))
+    if fit and refine:
+        placed = raw.fit(pose_placed, fp, shape_placed, fs)
+    else:
+        placed = raw(pose_placed, shape_placed, fs)
+    result = shape_placement.from_model(placed)
     if not refine:
         return result, fs
     result = refine_onto(result, s, fs)

@@ -11,13 +11,15 @@ pub fn mesh(name: &str) -> Mesh {
     iep_geom::load_mesh(format!("{ROOT}/assets/{name}")).unwrap()
 }
 
-/// The model's route, refined (and registered if `register`), on `shape`, with `axes`.
-pub fn pipeline(shape: Mesh, axes: Axes, register: bool) -> Pipeline {
+/// The model's route, refined, fitted if `fit` and registered if `register`, on `shape`, with
+/// `axes`.
+pub fn pipeline(shape: Mesh, axes: Axes, fit: bool, register: bool) -> Pipeline {
     Pipeline::new(
         shape,
         Settings {
             method: Method::Model,
             refine: true,
+            fit,
             register,
             model: ModelSource::File(format!("{ROOT}/assets/model.pt").into()),
             device: Device::Cpu,

@@ -44,6 +44,7 @@ impl ModelArgs {
         shape: Mesh,
         method: Method,
         refine: bool,
+        fit: bool,
         register: bool,
     ) -> anyhow::Result<Pipeline> {
         let model = self
@@ -60,6 +61,7 @@ impl ModelArgs {
             Settings {
                 method,
                 refine,
+                fit,
                 register,
                 model,
                 device: self.device,
@@ -83,6 +85,11 @@ pub(crate) struct HowArgs {
     /// the shape source (its own edges, the result's pose).
     #[arg(long)]
     no_refine: bool,
+    /// Decode the pose source's code as the encoder reads it: by default the code is first
+    /// fitted to the pose source's surface, a few dozen gradient steps through the generator
+    /// (docs/USAGE.md, "The pose-code fit").
+    #[arg(long)]
+    no_fit: bool,
     /// Keep the refined result: by default it is then registered onto the pose source's
     /// surface (b as the rest shape) and refined again (docs/USAGE.md, "Registration").
     #[arg(long)]
@@ -92,8 +99,13 @@ pub(crate) struct HowArgs {
 impl HowArgs {
     /// The pipeline onto `shape` these options ask for.
     pub(crate) fn pipeline(&self, shape: Mesh) -> anyhow::Result<Pipeline> {
-        self.model
-            .pipeline(shape, self.method, !self.no_refine, !self.no_register)
+        self.model.pipeline(
+            shape,
+            self.method,
+            !self.no_refine,
+            !self.no_fit,
+            !self.no_register,
+        )
     }
 }
 
@@ -197,6 +209,6 @@ impl ModelOnly {
     /// to register onto).
     pub(crate) fn pipeline(&self, shape: Mesh) -> anyhow::Result<Pipeline> {
         self.model
-            .pipeline(shape, Method::Model, !self.no_refine, false)
+            .pipeline(shape, Method::Model, !self.no_refine, false, false)
     }
 }
