@@ -316,9 +316,10 @@ def test_the_bundled_model_across_topologies_from_the_command_line(
     test_set: Path, fine_set: Path, tmp_path: Path
 ) -> None:
     """Pose sources on 6,890 vertices, shape sources on 2,500, through `python -m
-    iep_train.evaluate --pose-data`: the bundled model, refined and registered, within 0.35×
-    "shape unchanged" (docs/EVALUATION.md has the figures on more pairs); registration keeps
-    b's edges better than refinement alone, within 1.5× b's own edge error."""
+    iep_train.evaluate --pose-data`: the bundled model, refined, registered, and fitted and
+    registered, within 0.35× "shape unchanged" (docs/EVALUATION.md has the figures on more
+    pairs), the fit nearer than the registration alone; registration keeps b's edges better
+    than refinement alone, within 1.5× b's own edge error."""
     run = subprocess.run(
         [
             sys.executable,
@@ -345,8 +346,11 @@ def test_the_bundled_model_across_topologies_from_the_command_line(
         return float(np.mean([f[figure] for f in rows[name]["splits"].values()]))
 
     unchanged = mean(UNCHANGED, "disentanglement_error")
-    for row in ("ours, refined", "ours, registered"):
+    for row in ("ours, refined", "ours, registered", "ours, fitted, registered"):
         assert mean(row, "disentanglement_error") < 0.35 * unchanged, row
+    # The pose-code fit (the default path) lands nearer than the registration alone.
+    fitted = mean("ours, fitted, registered", "disentanglement_error")
+    assert fitted < mean("ours, registered", "disentanglement_error")
     edges = mean("ours, registered", "edge_length_error")
     assert edges < mean("ours, refined", "edge_length_error")
     assert edges < 1.5 * mean(UNCHANGED, "edge_length_error")
