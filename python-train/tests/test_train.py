@@ -118,12 +118,18 @@ def test_the_teacher_targets_are_the_correspondence_transfer_and_codes_see_shuff
     assert not torch.equal(first, pose[0, : first.shape[0]])
 
 
+def teacher_trainer(synth_set: Path, tmp_path: Path, **switches: object) -> Trainer:
+    """A trainer of the teacher without the GAN and the geodesics (what resample, subsample
+    and topologies need), with ``switches``, and 50-400 surface samples where it draws some."""
+    config = replace(TINY, teacher=True, use_gan=False, use_geodesic=False, **switches)
+    config = replace(config, resample_points=(50, 400))
+    return Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
+
+
 def test_resampled_sources_lie_on_the_surface_and_carry_the_teacher_targets_exactly(
     synth_set: Path, tmp_path: Path
 ) -> None:
-    config = replace(TINY, teacher=True, use_gan=False, use_geodesic=False, resample=True)
-    config = replace(config, resample_points=(50, 400))
-    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
+    trainer = teacher_trainer(synth_set, tmp_path, resample=True)
     pose, shape, _ = trainer.batches.draw()
     faces = trainer.batches.faces
     draws = [trainer.batches.surface_samples(50, 400) for _ in range(6)]
@@ -158,8 +164,7 @@ def test_resampled_sources_lie_on_the_surface_and_carry_the_teacher_targets_exac
 def test_subsampled_sources_are_subsets_of_the_vertices_and_the_losses_read_the_same_ones(
     synth_set: Path, tmp_path: Path
 ) -> None:
-    config = replace(TINY, teacher=True, use_gan=False, use_geodesic=False, subsample=True)
-    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
+    trainer = teacher_trainer(synth_set, tmp_path, subsample=True)
     pose, shape, _ = trainer.batches.draw()
     n = pose.shape[1]
     seen = [trainer.generator_points() for _ in range(6)]
@@ -180,17 +185,15 @@ def test_subsampled_sources_are_subsets_of_the_vertices_and_the_losses_read_the_
     with pytest.raises(ValueError, match="subsample needs the teacher"):
         replace(TINY, subsample=True)
     with pytest.raises(ValueError, match="pick one"):
-        replace(config, resample=True)
+        replace(trainer.config, resample=True)
     with pytest.raises(ValueError, match="subsample_fraction"):
-        replace(config, subsample_fraction=(0.5, 0.25))
+        replace(trainer.config, subsample_fraction=(0.5, 0.25))
 
 
 def test_topologies_show_g_the_surface_s_topologies_and_the_losses_read_the_same_points(
     synth_set: Path, tmp_path: Path
 ) -> None:
-    config = replace(TINY, teacher=True, use_gan=False, use_geodesic=False, topologies=True)
-    config = replace(config, resample_points=(50, 400))
-    trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
+    trainer = teacher_trainer(synth_set, tmp_path, topologies=True)
     pose, shape, _ = trainer.batches.draw()
     counts = {len(t) for t in trainer.batches.retopologies}
     assert len(counts) == 5 and pose.shape[1] in counts, counts
@@ -214,7 +217,7 @@ def test_topologies_show_g_the_surface_s_topologies_and_the_losses_read_the_same
     with pytest.raises(ValueError, match="topologies needs the teacher"):
         replace(TINY, topologies=True)
     with pytest.raises(ValueError, match="pick one"):
-        replace(config, subsample=True)
+        replace(trainer.config, subsample=True)
 
 
 @pytest.mark.parametrize("switch", ["resample", "subsample", "topologies"])

@@ -51,11 +51,20 @@ fn the_fit_brings_the_result_nearer_the_pose_source_keeping_the_body() {
     ] {
         let encoded = onto_a(false).transfer(&pose).unwrap();
         let fitted = onto_a(true).transfer(&pose).unwrap();
-        let (before, after) = (chamfer(&encoded, &b), chamfer(&fitted, &b));
-        assert!(after < 0.9 * before, "{before} → {after}");
-        let edges = |m: &Mesh| edge_length_error(m, &a).unwrap();
-        assert!(edges(&fitted) < 1.5 * edges(&encoded).max(0.01));
+        assert_nearer(chamfer(&encoded, &b), chamfer(&fitted, &b), 0.9);
+        assert_edges_kept(&fitted, &encoded, &a);
     }
+}
+
+/// `after` is below `ratio` times `before`.
+fn assert_nearer(before: f32, after: f32, ratio: f32) {
+    assert!(after < ratio * before, "{before} → {after}");
+}
+
+/// `result`'s edges stay within 1.5× `start`'s error to `body`'s (or 1.5 %).
+fn assert_edges_kept(result: &Mesh, start: &Mesh, body: &Mesh) {
+    let edges = |m: &Mesh| edge_length_error(m, body).unwrap();
+    assert!(edges(result) < 1.5 * edges(start).max(0.01));
 }
 
 #[test]
@@ -67,10 +76,8 @@ fn registration_brings_the_result_onto_the_pose_source_keeping_the_body() {
     let onto_b = |register| common::pipeline(b.clone(), Axes::default(), false, register);
     let refined = onto_b(false).transfer(&pose).unwrap();
     let registered = onto_b(true).transfer(&pose).unwrap();
-    let (before, after) = (off_surface(&refined, &a), off_surface(&registered, &a));
-    assert!(after < 0.8 * before, "{before} → {after}");
-    let edges = |m: &Mesh| edge_length_error(m, &b).unwrap();
-    assert!(edges(&registered) < 1.5 * edges(&refined).max(0.01));
+    assert_nearer(off_surface(&refined, &a), off_surface(&registered, &a), 0.8);
+    assert_edges_kept(&registered, &refined, &b);
 
     // A rigid motion of the shape source moves the default path's result (fitted and
     // registered) with it (between two turns that the frame detection does not snap).
