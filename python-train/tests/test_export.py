@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from iep_train.export import FORMAT, export, pose_pca
+from iep_train.export import FORMAT, PoseTransferModel, export, pose_pca
 from iep_train.model import (
     CPU,
     PAPER,
@@ -163,6 +163,51 @@ def test_the_pose_fit_brings_the_decoded_shape_onto_the_target(exported) -> None
     # It needs autograd.
     with torch.no_grad(), pytest.raises(RuntimeError, match="require grad"):
         model.fit_pose(start, shape, target, 1.0)
+
+
+def test_a_model_of_an_earlier_format_is_upgraded_with_its_networks_and_metadata(
+    exported, tmp_path: Path
+) -> None:
+    # A format-1 file: the same networks and metadata, the format 1 (its methods are a subset
+    # of today's, so the current module with an older number stands in for it).
+    path, e, g = exported
+    metadata = json.loads(load(path).metadata())
+    old = tmp_path / "old.pt"
+    model = PoseTransferModel(e, g, 0.9, json.dumps({**metadata, "format": 1}))
+    torch.jit.save(torch.jit.script(model), str(old))
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "iep_train.export",
+            "--upgrade",
+            str(old),
+            "-o",
+            str(tmp_path / "new.pt"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 0, run.stderr
+    new = load(tmp_path / "new.pt")
+    assert json.loads(new.metadata()) == metadata  # the format, and nothing else, changed
+    pose, shape = torch.randn(1, 300, 3), torch.randn(1, 350, 3)
+    with torch.no_grad():
+        torch.testing.assert_close(new(pose, shape), load(path)(pose, shape), rtol=0, atol=0)
+    bad = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "iep_train.export",
+            "--upgrade",
+            str(tmp_path / "none.pt"),
+            "-o",
+            str(tmp_path / "x.pt"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode != 0 and "none.pt" in bad.stderr
 
 
 def test_bad_shapes_are_refused(exported) -> None:

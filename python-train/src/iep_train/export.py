@@ -19,6 +19,7 @@ source's frame. N and M may differ and need not equal the training vertex count.
 
     python -m iep_train.export runs/NAME -o model.pt [--evaluation report.json]
     python -m iep_train.export --untrained cpu --data MESH_DIR -o model.pt
+    python -m iep_train.export --upgrade OLD.pt -o model.pt     # an earlier format, written again
 
 From a run folder it exports the EMA of E and G from ``checkpoint.pt``, with the pose PCA over
 the run's training split; ``--evaluation`` embeds a report of :mod:`iep_train.evaluate`.
@@ -179,13 +180,40 @@ def export(
         chunks = training_meshes.float().split(ENCODE_CHUNK)
         codes = torch.cat([model.encode_pose(chunk) for chunk in chunks])
     metadata["pose_pca"] = pose_pca(codes, pca_components)
-    model.metadata_json = json.dumps(metadata)
+    return _save(path, PoseTransferModel(encoder, generator, scale, json.dumps(metadata)))
+
+
+def _save(path: Path, model: PoseTransferModel) -> Path:
+    """Scripts ``model`` and saves it atomically."""
     with warnings.catch_warnings():  # TorchScript's deprecation notice in torch 2.15
         warnings.simplefilter("ignore", FutureWarning)
         scripted = torch.jit.script(model)
         with atomic_path(Path(path)) as tmp:
             torch.jit.save(scripted, str(tmp))
     return Path(path)
+
+
+def upgrade(old: Path, out: Path) -> Path:
+    """An exported model of an earlier format written again in this one: its E and G, scale
+    and metadata (training, evaluation, pose PCA) as they are, the format and the methods
+    today's (format 2 added ``fit_pose``). For a model whose run folder is gone."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        try:
+            scripted = torch.jit.load(str(old), map_location="cpu")
+            metadata = json.loads(scripted.metadata())
+        except (RuntimeError, ValueError, AttributeError) as e:
+            raise ValueError(f"{old}: not an exported iep model: {e}") from e
+    config = ModelConfig(
+        **{k: tuple(v) if isinstance(v, list) else v for k, v in metadata["config"].items()}
+    )
+    encoder, generator = Encoder(config), Generator(config)
+    encoder.load_state_dict(scripted.encoder.state_dict())
+    generator.load_state_dict(scripted.generator.state_dict())
+    scale = metadata["normalisation"]["scale"]
+    metadata["format"] = FORMAT
+    model = PoseTransferModel(encoder.eval(), generator.eval(), scale, json.dumps(metadata))
+    return _save(out, model)
 
 
 def export_run(run: Path, out: Path, evaluation: dict | None = None) -> Path:
@@ -253,6 +281,13 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("run", type=Path, nargs="?", help="a training run folder")
     parser.add_argument(
+        "--upgrade",
+        type=Path,
+        metavar="MODEL",
+        help="instead of a run: an exported model of an earlier format, written again in this "
+        "one with its networks and metadata",
+    )
+    parser.add_argument(
         "--untrained",
         choices=sorted(CONFIGS),
         help="instead of a run: a freshly initialised network of this config (tests, and "
@@ -265,10 +300,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("-o", "--out", type=Path, required=True)
     args = parser.parse_args(argv)
-    if (args.run is None) == (args.untrained is None):
-        parser.error("give a run folder or --untrained CONFIG")
+    if sum(x is not None for x in (args.run, args.untrained, args.upgrade)) != 1:
+        parser.error("give a run folder, --untrained CONFIG or --upgrade MODEL")
     try:
-        if args.run is not None:
+        if args.upgrade is not None:
+            path = upgrade(args.upgrade, args.out)
+            print(f"{path}: {args.upgrade} in format {FORMAT}")
+        elif args.run is not None:
             evaluation = None
             if args.evaluation is not None:
                 evaluation = json.loads(args.evaluation.read_text())
