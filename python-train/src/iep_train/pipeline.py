@@ -1,8 +1,9 @@
 """Pose transfer from Python, by the pipeline the ``iep`` command line and the viewer run:
 the method chosen by iep-geom's one policy (``iep_geom.route``: the geometric transfer
 through vertex correspondence where pose and shape source share faces, the model
-otherwise), the model's result refined onto the shape source by default, the bundled model
-when none is named. ``iep_train.transfer`` is :func:`transfer`.
+otherwise), the model's pose code fitted to the pose source and its result refined onto the
+shape source and registered onto the pose source by default, the bundled model when none is
+named. ``iep_train.transfer`` is :func:`transfer`.
 
     import iep_train
     v, f = iep_train.transfer("a.obj", "b.obj")                         # auto
