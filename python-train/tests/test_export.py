@@ -30,6 +30,12 @@ def load(path: Path) -> torch.jit.ScriptModule:
         return torch.jit.load(str(path))
 
 
+def export_command(*args: str) -> subprocess.CompletedProcess:
+    """``python -m iep_train.export`` with ``args``, its output captured."""
+    command = [sys.executable, "-m", "iep_train.export", *args]
+    return subprocess.run(command, capture_output=True, text=True, check=False)
+
+
 def centre(v: torch.Tensor) -> torch.Tensor:
     return (v.amax(dim=1, keepdim=True) + v.amin(dim=1, keepdim=True)) / 2
 
@@ -175,38 +181,14 @@ def test_a_model_of_an_earlier_format_is_upgraded_with_its_networks_and_metadata
     old = tmp_path / "old.pt"
     model = PoseTransferModel(e, g, 0.9, json.dumps({**metadata, "format": 1}))
     torch.jit.save(torch.jit.script(model), str(old))
-    run = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "iep_train.export",
-            "--upgrade",
-            str(old),
-            "-o",
-            str(tmp_path / "new.pt"),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    run = export_command("--upgrade", str(old), "-o", str(tmp_path / "new.pt"))
     assert run.returncode == 0, run.stderr
     new = load(tmp_path / "new.pt")
     assert json.loads(new.metadata()) == metadata  # the format, and nothing else, changed
     pose, shape = torch.randn(1, 300, 3), torch.randn(1, 350, 3)
     with torch.no_grad():
         torch.testing.assert_close(new(pose, shape), load(path)(pose, shape), rtol=0, atol=0)
-    bad = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "iep_train.export",
-            "--upgrade",
-            str(tmp_path / "none.pt"),
-            "-o",
-            str(tmp_path / "x.pt"),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    bad = export_command("--upgrade", str(tmp_path / "none.pt"), "-o", str(tmp_path / "x.pt"))
     assert bad.returncode != 0 and "none.pt" in bad.stderr
 
 
@@ -234,21 +216,8 @@ def test_the_export_command_writes_an_untrained_model(tmp_path: Path) -> None:
     for i in range(3):
         iep_geom.save_mesh(meshes / f"m{i}.obj", v * (1 + 0.1 * i), f)
     out = tmp_path / "model.pt"
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "iep_train.export",
-            "--untrained",
-            "cpu",
-            "--data",
-            str(meshes),
-            "-o",
-            str(out),
-        ],
-        check=True,
-        capture_output=True,
-    )
+    run = export_command("--untrained", "cpu", "--data", str(meshes), "-o", str(out))
+    assert run.returncode == 0, run.stderr
     meta = json.loads(load(out).metadata())
     assert meta["training"]["trained"] is False and meta["training"]["vertex_count"] == 6890
     # Half the largest bounding-box extent over the meshes: the third, scaled by 1.2.
