@@ -124,6 +124,30 @@ impl Placement {
     }
 }
 
+/// A pose source where the model reads it.
+enum Placed {
+    Mesh(Mesh),
+    Points(Vec<Vec3>),
+}
+
+impl Placed {
+    /// The model's pose code of it.
+    fn encode(&self, model: &Model) -> Result<PoseCode> {
+        match self {
+            Placed::Mesh(mesh) => model.encode_pose(mesh),
+            Placed::Points(points) => model.encode_points(points),
+        }
+    }
+
+    /// Its surface, for the fit and the registration to match.
+    fn surface(&self) -> Surface {
+        match self {
+            Placed::Mesh(mesh) => Surface::of_mesh(mesh),
+            Placed::Points(points) => Surface::of_points(points),
+        }
+    }
+}
+
 impl Pipeline {
     /// A pipeline onto `shape`; nothing is computed or loaded yet.
     pub fn new(shape: impl Into<Arc<Mesh>>, settings: Settings) -> Pipeline {
@@ -210,45 +234,59 @@ impl Pipeline {
                 .transfer(mesh)
                 .map_err(InferError::Transfer),
             (Route::Geometric, PoseSource::Points(_)) => unreachable!("routed by shared faces"),
-            (Route::Model, PoseSource::Mesh(mesh)) => {
+            (Route::Model, pose) => {
                 let model = self.needed_model()?;
-                let canonical_pose = self.canonical_pose(mesh, &model)?;
-                let code = model.encode_pose(&canonical_pose)?;
-                self.through_model(&model, code, &Surface::of_mesh(&canonical_pose))
-            }
-            (Route::Model, PoseSource::Points(points)) => {
-                let model = self.needed_model()?;
-                let placed = self.points_placement(points, &model)?.to_model(points);
-                let code = model.encode_points(&placed)?;
-                self.through_model(&model, code, &Surface::of_points(&placed))
+                let placed = self.placed(pose, &model)?;
+                let code = placed.encode(&model)?;
+                if !self.settings.refine {
+                    return self.decode(&code); // raw: the network's alone
+                }
+                let surface = placed.surface();
+                let code = if self.settings.fit {
+                    self.fit_onto(&model, &code, &surface)?
+                } else {
+                    code
+                };
+                let result = self.decode(&code)?;
+                self.register(&model, result, &surface)
             }
         }
     }
 
-    /// The shape source re-posed by the pose source's `code`: fitted to the pose source's
-    /// `surface` (where `model` reads it), decoded, refined and registered onto that surface,
-    /// each as the settings say.
-    fn through_model(&mut self, model: &Model, code: PoseCode, surface: &Surface) -> Result<Mesh> {
-        let code = if self.settings.fit && self.settings.refine {
-            let (_, shape) = self.canonical(model)?;
-            let scale = surface.scale_to(shape.area());
-            model.fit_pose(&code, &shape, surface.vertices(), scale)?
-        } else {
-            code
-        };
-        let result = self.decode(&code)?;
-        self.register(model, result, surface)
+    /// `code` fitted to `pose`'s surface ([`Model::fit_pose`], the pose source matched at the
+    /// shape source's area), whatever the settings: the code a front end that moves codes
+    /// (the viewer's sliders) starts from, where [`Pipeline::transfer`] fits as the settings
+    /// say.
+    pub fn fit(&mut self, code: &PoseCode, pose: &PoseSource) -> Result<PoseCode> {
+        let model = self.needed_model()?;
+        let surface = self.placed(pose, &model)?.surface();
+        self.fit_onto(&model, code, &surface)
+    }
+
+    /// `code` decoded onto the shape source, refined and registered onto `pose`'s surface as
+    /// the settings say: the last steps of [`Pipeline::transfer`] for a code given (a fitted
+    /// one, [`Pipeline::fit`]).
+    pub fn decode_onto(&mut self, code: &PoseCode, pose: &PoseSource) -> Result<Mesh> {
+        let result = self.decode(code)?;
+        if !self.registers() {
+            return Ok(result);
+        }
+        let model = self.needed_model()?;
+        let surface = self.placed(pose, &model)?.surface();
+        self.register(&model, result, &surface)
+    }
+
+    /// `code` fitted to the pose source's `surface` where `model` reads it.
+    fn fit_onto(&mut self, model: &Model, code: &PoseCode, surface: &Surface) -> Result<PoseCode> {
+        let (_, shape) = self.canonical(model)?;
+        let scale = surface.scale_to(shape.area());
+        model.fit_pose(code, &shape, surface.vertices(), scale)
     }
 
     /// The model's pose code of `pose`.
     pub fn encode(&mut self, pose: &PoseSource) -> Result<PoseCode> {
         let model = self.needed_model()?;
-        match pose {
-            PoseSource::Mesh(mesh) => model.encode_pose(&self.canonical_pose(mesh, &model)?),
-            PoseSource::Points(points) => {
-                model.encode_points(&self.points_placement(points, &model)?.to_model(points))
-            }
-        }
+        self.placed(pose, &model)?.encode(&model)
     }
 
     /// The pose codes of `pose` and of the shape source, in one batch where the vertex counts
@@ -332,22 +370,33 @@ impl Pipeline {
         Ok(pose.with_positions(placement.to_model(pose.positions()))?)
     }
 
-    /// How a pose source point set is put where `model` reads it: in the frame the axes give.
-    fn points_placement(&self, points: &[Vec3], model: &Model) -> Result<Placement> {
-        let frame = self
-            .settings
-            .axes
-            .frame_of_points()
-            .map_err(InferError::Geom)?;
-        Ok(Placement::new(frame, points, model))
+    /// A pose source where `model` reads it: a mesh in its own frame (given or detected), a
+    /// point set in the frame the axes give.
+    fn placed(&self, pose: &PoseSource, model: &Model) -> Result<Placed> {
+        Ok(match pose {
+            PoseSource::Mesh(mesh) => Placed::Mesh(self.canonical_pose(mesh, model)?),
+            PoseSource::Points(points) => {
+                let frame = self
+                    .settings
+                    .axes
+                    .frame_of_points()
+                    .map_err(InferError::Geom)?;
+                Placed::Points(Placement::new(frame, points, model).to_model(points))
+            }
+        })
+    }
+
+    /// Whether the settings register a model's result (only a refined one).
+    fn registers(&self) -> bool {
+        self.settings.refine && self.settings.register
     }
 
     /// A refined result registered onto the pose source's `surface` (where
-    /// `model` reads it) and refined again, as the settings say. The fit runs where the model
-    /// reads the shape source (so that it turns and scales with its inputs); the registration
-    /// is factored for the shape source placed there the first time.
+    /// `model` reads it) and refined again, as the settings say. The registration runs where
+    /// the model reads the shape source (so that it turns and scales with its inputs), and is
+    /// factored for the shape source placed there the first time.
     fn register(&mut self, model: &Model, result: Mesh, surface: &Surface) -> Result<Mesh> {
-        if !(self.settings.refine && self.settings.register) {
+        if !self.registers() {
             return Ok(result);
         }
         let (placement, placed) = self.canonical(model)?;

@@ -11,7 +11,8 @@ use std::time::{Duration, Instant};
 use iep_geom::glam::DMat3;
 use iep_geom::{Axes, Mesh};
 use iep_infer::{
-    Codes, Device, InferError, Metadata, Method, Model, ModelSource, Pipeline, Route, Settings,
+    Codes, Device, InferError, Metadata, Method, Model, ModelSource, Pipeline, PoseCode, PosePca,
+    PoseSource, Route, Settings,
 };
 
 use crate::scene::Controls;
@@ -19,16 +20,16 @@ use crate::scene::Controls;
 /// A pipeline onto `shape` for the viewer: the window chooses the route of each request
 /// (with [`Method::route`]), and the model is the one loaded, if any (the pipeline never
 /// loads one itself, so its device setting is unused); `axes` are the meshes' up and front
-/// where the user gave them (`--up`, `--front`), detected where not.
+/// where the user gave them (`--up`, `--front`), detected where not. A refined result at
+/// rest is fitted and registered as `iep transfer`'s is ([`Encoded`], [`Request::model`]).
 pub fn pipeline(shape: Arc<Mesh>, model: Option<Arc<Model>>, refine: bool, axes: Axes) -> Pipeline {
     Pipeline::new(
         shape,
         Settings {
             method: Method::Auto,
             refine,
-            // The window decodes codes moved by its controls: no fit and no registration (yet).
-            fit: false,
-            register: false,
+            fit: true,
+            register: true,
             model: model.map_or(ModelSource::None, ModelSource::Loaded),
             device: Device::Cpu,
             axes,
@@ -37,9 +38,9 @@ pub fn pipeline(shape: Arc<Mesh>, model: Option<Arc<Model>>, refine: bool, axes:
 }
 
 /// The result of `route` with `controls` for `pose` on the pipeline's shape source, computed
-/// at once: with the model, a's and b's codes are encoded, moved by the controls and decoded
-/// (refined as the pipeline's settings say); with the geometric method, the rotations are
-/// blended. What the window asks the worker for in steps, `--screenshot` and the motion
+/// at once: with the model, a's and b's codes are encoded and a's fitted ([`Encoded`]), then
+/// moved by the controls and decoded as [`Request::model`] says; with the geometric method,
+/// the rotations are blended. What the window asks the worker for in steps, `--screenshot` and the motion
 /// export do at once.
 ///
 /// ```
@@ -59,17 +60,37 @@ pub fn result_for(
     route: Route,
     controls: &Controls,
 ) -> Result<Mesh, InferError> {
-    match route {
-        Route::Geometric => {
-            let rotations = pipeline.rotations(pose)?;
-            pipeline.blend(pose, &rotations, f64::from(controls.blend))
-        }
+    let request = match route {
+        Route::Geometric => Request::Geometric {
+            blend: controls.blend,
+        },
         Route::Model => {
-            let codes = pipeline.codes(pose)?;
+            let codes = Encoded::new(pipeline, pose)?;
             let model = pipeline.model()?;
-            let code = controls.code(&codes.pose, &codes.shape, &model.metadata().pose_pca);
-            pipeline.decode(&code)
+            let refine = pipeline.settings().refine;
+            Request::model(&codes, controls, &model.metadata().pose_pca, refine)
         }
+    };
+    request.answer(pipeline, pose, &mut None)
+}
+
+/// A pair's pose codes as the model's controls read them: a's and b's (the network's), and
+/// a's fitted to a's surface ([`Pipeline::fit`]), which a refined result starts from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Encoded {
+    /// The network's codes of a and b.
+    pub codes: Codes,
+    /// a's code fitted to a's surface.
+    pub fitted: PoseCode,
+}
+
+impl Encoded {
+    /// The codes of `pose` and of the pipeline's shape source: what the worker does for every
+    /// new pair or frame (the fit is most of it, about a second for 6,890 vertices).
+    pub fn new(pipeline: &mut Pipeline, pose: &Mesh) -> Result<Encoded, InferError> {
+        let codes = pipeline.codes(pose)?;
+        let fitted = pipeline.fit(&codes.pose, &PoseSource::from(pose.clone()))?;
+        Ok(Encoded { codes, fitted })
     }
 }
 
@@ -79,15 +100,87 @@ pub enum Request {
     /// The model's decode of this pose code onto b, refined by the geometric transfer or raw.
     Model {
         /// The pose code.
-        code: iep_infer::PoseCode,
+        code: PoseCode,
         /// Whether to refine the decoded mesh (b's edges, the result's pose).
         refine: bool,
+        /// Whether to register the refined mesh onto a's surface.
+        register: bool,
     },
     /// The geometric transfer with this rotation blend.
     Geometric {
         /// 0: b as it is, 1: b in a's pose.
         blend: f32,
     },
+}
+
+impl Request {
+    /// What `controls` ask of the model for a pair encoded as `codes`: a refined result moves
+    /// a's fitted code and, at rest ([`Controls::at_rest`]), is registered onto a's surface,
+    /// so that it is what `iep transfer` gives; a raw result moves the network's own code, as
+    /// `iep transfer --no-refine` does. Moved away from rest, the result follows the code
+    /// alone: a registration would pull it back to a's pose.
+    ///
+    /// ```
+    /// use iep_infer::{Codes, PoseCode, PosePca};
+    /// use iep_viewer::inference::{Encoded, Request};
+    /// use iep_viewer::scene::Controls;
+    /// let pca = PosePca { mean: vec![0.0], components: vec![vec![1.0]], std: vec![1.0] };
+    /// let codes = Encoded {
+    ///     codes: Codes { pose: PoseCode(vec![1.0]), shape: PoseCode(vec![0.0]) },
+    ///     fitted: PoseCode(vec![2.0]),
+    /// };
+    /// let rest = Controls::reset(1);
+    /// let refined = Request::model(&codes, &rest, &pca, true);
+    /// assert_eq!(refined, Request::Model { code: PoseCode(vec![2.0]), refine: true, register: true });
+    /// let raw = Request::model(&codes, &rest, &pca, false);
+    /// assert_eq!(raw, Request::Model { code: PoseCode(vec![1.0]), refine: false, register: false });
+    /// let half = Controls { blend: 0.5, ..rest };
+    /// let moved = Request::model(&codes, &half, &pca, true);
+    /// assert_eq!(moved, Request::Model { code: PoseCode(vec![1.0]), refine: true, register: false });
+    /// ```
+    pub fn model(codes: &Encoded, controls: &Controls, pca: &PosePca, refine: bool) -> Request {
+        let pose = if refine {
+            &codes.fitted
+        } else {
+            &codes.codes.pose
+        };
+        Request::Model {
+            code: controls.code(pose, &codes.codes.shape, pca),
+            refine,
+            register: refine && controls.at_rest(),
+        }
+    }
+
+    /// The result for a: b re-posed through `pipeline`; `rotations` caches a's rotations for
+    /// the geometric method.
+    fn answer(
+        &self,
+        pipeline: &mut Pipeline,
+        pose: &Mesh,
+        rotations: &mut Option<Vec<DMat3>>,
+    ) -> Result<Mesh, InferError> {
+        match self {
+            Request::Model {
+                code,
+                refine,
+                register,
+            } => {
+                pipeline.set_refine(*refine);
+                if *register {
+                    pipeline.decode_onto(code, &PoseSource::from(pose.clone()))
+                } else {
+                    pipeline.decode(code)
+                }
+            }
+            Request::Geometric { blend } => {
+                if rotations.is_none() {
+                    *rotations = Some(pipeline.rotations(pose)?);
+                }
+                let rotations = rotations.as_deref().expect("just computed");
+                pipeline.blend(pose, rotations, f64::from(*blend))
+            }
+        }
+    }
 }
 
 /// What a result is for: the pair, the controls and method it was asked with, and the
@@ -106,7 +199,7 @@ pub struct Key {
 pub enum Job {
     /// Load this model (replacing the current one only if it loads).
     Model(PathBuf),
-    /// A new pair (generation `generation`): encode both.
+    /// A new pair (generation `generation`): encode both and fit a's code.
     Pair {
         /// The pair's generation, echoed in the reply.
         generation: u64,
@@ -115,7 +208,8 @@ pub enum Job {
         /// b.
         shape: Arc<Mesh>,
     },
-    /// Another frame of a motion as a, on the same b (b's factorisations are kept): encode it.
+    /// Another frame of a motion as a, on the same b (b's factorisations are kept): encode it
+    /// and fit its code.
     Frame {
         /// The pair's generation (a frame for an older pair is skipped).
         generation: u64,
@@ -146,7 +240,7 @@ pub enum Reply {
         /// As in the request (0 without a motion).
         frame: usize,
         /// The codes, or why not.
-        codes: Result<Codes, InferError>,
+        codes: Result<Encoded, InferError>,
     },
     /// Result `id`.
     Result {
@@ -249,26 +343,6 @@ struct Pair {
     rotations: Option<Vec<DMat3>>,
 }
 
-impl Pair {
-    /// The result `request` asks for.
-    fn result(&mut self, request: &Request) -> Result<Mesh, InferError> {
-        match request {
-            Request::Model { code, refine } => {
-                self.pipeline.set_refine(*refine);
-                self.pipeline.decode(code)
-            }
-            Request::Geometric { blend } => {
-                if self.rotations.is_none() {
-                    self.rotations = Some(self.pipeline.rotations(&self.pose)?);
-                }
-                let rotations = self.rotations.as_deref().expect("just computed");
-                self.pipeline
-                    .blend(&self.pose, rotations, f64::from(*blend))
-            }
-        }
-    }
-}
-
 fn run(device: Device, axes: Axes, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl Fn()) {
     let mut model: Option<Arc<Model>> = None;
     let mut pair: Option<Pair> = None;
@@ -323,7 +397,7 @@ fn run(device: Device, axes: Axes, inbox: Receiver<Job>, outbox: Sender<Reply>, 
             send(Reply::Codes {
                 generation: pair.generation,
                 frame: pair.frame,
-                codes: pair.pipeline.codes(&pair.pose),
+                codes: Encoded::new(&mut pair.pipeline, &pair.pose),
             });
         }
         if let Some((key, id, request)) = pending.result
@@ -331,7 +405,9 @@ fn run(device: Device, axes: Axes, inbox: Receiver<Job>, outbox: Sender<Reply>, 
             && key.frame == pair.frame
         {
             let start = Instant::now();
-            let result = pair.result(&request).map(Arc::new);
+            let result = request
+                .answer(&mut pair.pipeline, &pair.pose, &mut pair.rotations)
+                .map(Arc::new);
             send(Reply::Result {
                 key,
                 id,

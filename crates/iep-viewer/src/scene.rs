@@ -107,6 +107,19 @@ impl Controls {
         }
     }
 
+    /// Whether the controls are as [`Controls::reset`] leaves them: the full transfer, where
+    /// the result is the command line's.
+    ///
+    /// ```
+    /// use iep_viewer::scene::Controls;
+    /// assert!(Controls::reset(2).at_rest());
+    /// assert!(!Controls { pca: vec![0.0, 0.5], ..Controls::reset(2) }.at_rest());
+    /// assert!(!Controls { blend: 0.9, ..Controls::reset(2) }.at_rest());
+    /// ```
+    pub fn at_rest(&self) -> bool {
+        self.blend == 1.0 && self.pca.iter().all(|&s| s == 0.0)
+    }
+
     /// The pose code these controls ask for: `lerp(z_b, z_a, blend)`, then moved along each
     /// principal direction.
     ///

@@ -8,8 +8,8 @@ use std::process::Command;
 use std::sync::Arc;
 
 use common::{assert_lit_mesh, asset, changed_fraction, coverage, model, view};
-use iep_geom::Axes;
-use iep_infer::{Device, Method, Model, Route};
+use iep_geom::{Axes, Mesh};
+use iep_infer::{Device, Method, Model, ModelSource, Pipeline, PoseSource, Route, Settings};
 use iep_viewer::camera::OrbitCamera;
 use iep_viewer::inference::{pipeline, result_for};
 use iep_viewer::offscreen::Offscreen;
@@ -156,12 +156,68 @@ fn refining_the_models_result_restores_the_body_of_b() {
     let codes = onto_b(false).codes(&scene.pose.mesh).unwrap();
     let raw = onto_b(false).decode(&codes.pose).unwrap();
     let refined = onto_b(true).decode(&codes.pose).unwrap();
-    let edges = |m: &iep_geom::Mesh| iep_geom::edge_length_error(m, &scene.shape.mesh).unwrap();
+    let edges = |m: &Mesh| iep_geom::edge_length_error(m, &scene.shape.mesh).unwrap();
     assert!(
         edges(&refined) < 0.5 * edges(&raw),
         "edge-length error {} raw, {} refined",
         edges(&raw),
         edges(&refined)
+    );
+}
+
+#[test]
+fn the_models_result_at_rest_is_the_command_lines_and_moving_a_control_leaves_the_registration() {
+    let scene = scene();
+    let (a, b) = (&scene.pose.mesh, &scene.shape.mesh);
+    let model = Arc::new(Model::load(model(), Device::Cpu).unwrap());
+    let mut viewer = pipeline(b.clone(), Some(model.clone()), true, Default::default());
+    let at_rest = result_for(&mut viewer, a, Route::Model, &Controls::reset(0)).unwrap();
+    // What `iep transfer --method model` gives: encoded, fitted, refined and registered.
+    let settings = Settings {
+        method: Method::Model,
+        model: ModelSource::Loaded(model.clone()),
+        device: Device::Cpu,
+        ..Settings::default()
+    };
+    let cli = Pipeline::new(b.clone(), settings)
+        .transfer(&PoseSource::from(a.clone()))
+        .unwrap();
+    let furthest = |x: &Mesh, y: &Mesh| {
+        x.positions()
+            .iter()
+            .zip(y.positions())
+            .map(|(p, q)| p.distance(*q))
+            .fold(0.0f32, f32::max)
+    };
+    // The fit's float rounding moves a result by about a millimetre (MODEL_CONTRACT.md).
+    let off_cli = furthest(&at_rest, &cli);
+    assert!(off_cli < 5e-3, "{off_cli} m from the command line's");
+    // Not the network's code decoded and refined, which is what the viewer showed before.
+    let codes = viewer.codes(a).unwrap();
+    let unfitted = viewer.decode(&codes.pose).unwrap();
+    let fit_moved = furthest(&at_rest, &unfitted);
+    assert!(fit_moved > 2e-2, "the fit moved it by {fit_moved} m");
+    // A control moved off rest decodes the moved code without the registration: the blend
+    // at 0.999 lands within millimetres of the fitted code's unregistered decode, which the
+    // registration moves by centimetres.
+    let fitted = viewer
+        .fit(&codes.pose, &PoseSource::from(a.clone()))
+        .unwrap();
+    let decoded = viewer.decode(&fitted).unwrap();
+    let nearly = Controls {
+        blend: 0.999,
+        ..Controls::reset(0)
+    };
+    let moved = result_for(&mut viewer, a, Route::Model, &nearly).unwrap();
+    let off_decoded = furthest(&moved, &decoded);
+    assert!(
+        off_decoded < 5e-3,
+        "{off_decoded} m off the unregistered decode"
+    );
+    let registered = furthest(&at_rest, &decoded);
+    assert!(
+        registered > 1e-2,
+        "the registration moved it by {registered} m"
     );
 }
 
@@ -176,9 +232,9 @@ fn a_mesh_of_the_same_vertex_count_and_other_faces_is_drawn_with_its_own_faces()
         .copied()
         .filter(|f| f.iter().all(|&v| sphere.positions()[v as usize].z > -0.2))
         .collect();
-    let half = iep_geom::Mesh::new(sphere.positions().to_vec(), upper).unwrap();
+    let half = Mesh::new(sphere.positions().to_vec(), upper).unwrap();
     assert_eq!(half.vertex_count(), sphere.vertex_count());
-    let loaded = |mesh: &iep_geom::Mesh| Loaded {
+    let loaded = |mesh: &Mesh| Loaded {
         mesh: Arc::new(mesh.clone()),
         path: "test".into(),
     };

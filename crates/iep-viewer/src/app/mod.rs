@@ -10,12 +10,12 @@ use std::time::{Duration, Instant};
 use eframe::egui;
 use eframe::egui_wgpu::RenderState;
 use iep_geom::{Axes, Mesh};
-use iep_infer::{Codes, Device, Metadata, Method, Route};
+use iep_infer::{Device, Metadata, Method, Route};
 
 use crate::camera::OrbitCamera;
 use crate::colormap::Legend;
 use crate::error::ViewerError;
-use crate::inference::{Job, Key, Reply, Request, Worker};
+use crate::inference::{Encoded, Job, Key, Reply, Request, Worker};
 use crate::render::Renderer;
 use crate::role::{PerRole, Role};
 use crate::scene::{ColourMap, Colouring, Controls, Loaded, Scene};

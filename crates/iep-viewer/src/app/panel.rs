@@ -143,7 +143,11 @@ impl ViewerApp {
                     chosen == Route::Model,
                     egui::Checkbox::new(&mut refine, "refine"),
                 )
-                .on_hover_text("restore b's body: b's own edges, turned as the model's result is");
+                .on_hover_text(
+                    "fit a's code to a's surface and restore b's body (b's own edges, turned as \
+                     the model's result is); at rest, also register onto a's surface, as `iep \
+                     transfer` does. Off: the network's raw result",
+                );
             if checkbox.changed() {
                 actions.push(Action::SetRefine(refine));
             }

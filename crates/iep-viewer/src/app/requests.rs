@@ -62,14 +62,12 @@ impl ViewerApp {
                 else {
                     return;
                 };
-                Request::Model {
-                    code: self.transfer.controls.code(
-                        &codes.pose,
-                        &codes.shape,
-                        &metadata.pose_pca,
-                    ),
-                    refine: self.transfer.refine,
-                }
+                Request::model(
+                    codes,
+                    &self.transfer.controls,
+                    &metadata.pose_pca,
+                    self.transfer.refine,
+                )
             }
         };
         self.transfer.requests.next_id += 1;

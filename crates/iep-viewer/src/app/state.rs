@@ -76,7 +76,7 @@ pub(super) struct TransferState {
     /// camera's).
     pub(super) axes: Axes,
     pub(super) model: ModelState,
-    pub(super) codes: Option<Codes>,
+    pub(super) codes: Option<Encoded>,
     pub(super) controls: Controls,
     pub(super) requests: Requests,
     pub(super) timings: Timings,
