@@ -45,8 +45,8 @@ fn bench(c: &mut Criterion) {
     let mut offscreen = Offscreen::new(400, 600).unwrap();
     eprintln!("adapter: {}", offscreen.adapter.name);
     scene.result = Some(Arc::new(raw.decode(&codes.pose).unwrap()));
-    offscreen.set_scene(&scene, PerRole::default());
-    let (min, max) = scene.bounds();
+    offscreen.set_scene(&scene, PerRole::default(), Default::default());
+    let (min, max) = scene.bounds(Default::default());
     let camera = OrbitCamera::fit(min, max, 400.0 / 600.0);
     let wait = |o: &Offscreen| {
         o.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();

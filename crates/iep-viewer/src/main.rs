@@ -295,14 +295,14 @@ fn screenshot(
     let turn = scenes[0].camera(cli.axes(), aspect).turn;
     let (min, max) = scenes
         .iter()
-        .map(|s| s.bounds_in(turn))
+        .map(|s| s.bounds_in(turn, cli.axes()))
         .reduce(|(lo, hi), (a, b)| (lo.min(a), hi.max(b)))
         .expect("a motion has at least one frame");
     let camera = OrbitCamera::fit_turned(turn, min, max, aspect);
     let images = scenes
         .iter()
         .map(|scene| {
-            offscreen.set_scene(scene, maps);
+            offscreen.set_scene(scene, maps, cli.axes());
             let image = offscreen.render(&camera, cli.wireframe)?;
             if image.width() != 3 * w {
                 bail!(

@@ -1,6 +1,7 @@
 //! One frame of the three views without a window: `iep-viewer --screenshot`, the tests and the
 //! benchmark. The same [`Renderer`] and [`Views`] as the window.
 
+use iep_geom::Axes;
 use image::RgbaImage;
 
 use crate::camera::OrbitCamera;
@@ -39,13 +40,13 @@ impl Offscreen {
         })
     }
 
-    /// Uploads the scene's meshes with each view's colour map.
-    pub fn set_scene(&mut self, scene: &Scene, maps: PerRole<ColourMap>) {
+    /// Uploads the scene's meshes as drawn ([`Scene::drawn`], frames read by `axes`) with
+    /// each view's colour map.
+    pub fn set_scene(&mut self, scene: &Scene, maps: PerRole<ColourMap>, axes: Axes) {
         for (role, &map) in maps.iter() {
             let colouring = scene.colouring(map, role);
-            let mesh = scene
-                .mesh(role)
-                .map(|m| (m.as_ref(), colouring.colours.as_slice()));
+            let drawn = scene.drawn(role, axes);
+            let mesh = drawn.as_deref().map(|m| (m, colouring.colours.as_slice()));
             self.views.set_mesh(&self.device, &self.queue, role, mesh);
         }
     }

@@ -204,26 +204,77 @@ impl Scene {
         }
     }
 
-    /// The bounding box of every mesh shown, each placed where it is.
-    pub fn bounds(&self) -> (glam::Vec3, glam::Vec3) {
-        self.bounds_in(glam::Mat3::IDENTITY)
+    /// A view's mesh as it is drawn: b and the result as they are; a as it is where it shares
+    /// b's frame and units, else turned from its own frame into b's (each given by `axes` or
+    /// detected, as the model reads them; not turned where either cannot be read), brought to
+    /// b's units (the power of ten the model's pipeline would take, [`iep_geom::unit_factor`])
+    /// and moved so that its bounding-box centre is b's. So a pose source in another frame or
+    /// unit stands beside b at b's size, the way the model reads it.
+    ///
+    /// ```
+    /// use std::sync::Arc;
+    /// use iep_viewer::role::Role;
+    /// use iep_viewer::scene::{Loaded, Scene};
+    /// let b = Arc::new(iep_geom::primitives::icosphere(2));
+    /// // a: the same sphere in centimetres, 5 m away.
+    /// let far = b.positions().iter().map(|&p| p * 100.0 + glam::Vec3::new(500.0, 0.0, 0.0));
+    /// let a = Arc::new(b.with_positions(far.collect()).unwrap());
+    /// let loaded = |mesh: &Arc<_>| Loaded { mesh: mesh.clone(), path: "sphere".into() };
+    /// let scene = Scene { pose: loaded(&a), shape: loaded(&b), result: None };
+    /// let drawn = scene.drawn(Role::Pose, Default::default()).unwrap();
+    /// let off = drawn.positions().iter().zip(b.positions()).map(|(p, q)| p.distance(*q));
+    /// assert!(off.fold(0.0f32, f32::max) < 1e-4);
+    /// assert!(Arc::ptr_eq(&scene.drawn(Role::Shape, Default::default()).unwrap(), &b));
+    /// // In b's frame and units, a is drawn where it is.
+    /// let near = Scene { pose: loaded(&b), ..scene };
+    /// assert!(Arc::ptr_eq(&near.drawn(Role::Pose, Default::default()).unwrap(), &b));
+    /// ```
+    pub fn drawn(&self, role: Role, axes: iep_geom::Axes) -> Option<Arc<Mesh>> {
+        let mesh = self.mesh(role)?;
+        if role != Role::Pose {
+            return Some(mesh.clone());
+        }
+        let (a, b) = (mesh, &self.shape.mesh);
+        let turned = match (axes.frame_of(a), axes.frame_of(b)) {
+            (Ok(own), Ok(theirs)) if own != theirs => {
+                theirs.from_canonical(&own.to_canonical(a.positions()))
+            }
+            _ => a.positions().to_vec(),
+        };
+        let (lo, hi) = iep_geom::bounding_box(b.positions());
+        let half_extent = f64::from(0.5 * (hi - lo).max_element());
+        let factor = iep_geom::unit_factor(&turned, half_extent) as f32;
+        if factor == 1.0 && turned == a.positions() {
+            return Some(mesh.clone());
+        }
+        let (alo, ahi) = iep_geom::bounding_box(&turned);
+        let (from, to) = ((alo + ahi) / 2.0, (lo + hi) / 2.0);
+        let placed = turned.iter().map(|&p| (p - from) * factor + to).collect();
+        Some(Arc::new(
+            a.with_positions(placed).expect("the same vertex count"),
+        ))
     }
 
-    /// The camera that frames every mesh shown, standing in the shape source's frame (given
+    /// The bounding box of every mesh as drawn ([`Scene::drawn`], frames read by `axes`).
+    pub fn bounds(&self, axes: iep_geom::Axes) -> (glam::Vec3, glam::Vec3) {
+        self.bounds_in(glam::Mat3::IDENTITY, axes)
+    }
+
+    /// The camera that frames every mesh as drawn, standing in the shape source's frame (given
     /// by `axes`, detected where not; the world's own axes where it cannot be read).
     pub fn camera(&self, axes: iep_geom::Axes, aspect: f32) -> OrbitCamera {
         let turn = axes
             .frame_of(&self.shape.mesh)
             .map_or(glam::Mat3::IDENTITY, |f| f.rotation().as_mat3());
-        let (min, max) = self.bounds_in(turn);
+        let (min, max) = self.bounds_in(turn, axes);
         OrbitCamera::fit_turned(turn, min, max, aspect)
     }
 
-    /// The bounding box of every mesh shown, turned by `turn` (the camera's frame).
-    pub fn bounds_in(&self, turn: glam::Mat3) -> (glam::Vec3, glam::Vec3) {
+    /// The bounding box of every mesh as drawn, turned by `turn` (the camera's frame).
+    pub fn bounds_in(&self, turn: glam::Mat3, axes: iep_geom::Axes) -> (glam::Vec3, glam::Vec3) {
         Role::ALL
             .iter()
-            .filter_map(|r| self.mesh(*r))
+            .filter_map(|r| self.drawn(*r, axes))
             .map(|m| {
                 let turned: Vec<glam::Vec3> = m.positions().iter().map(|p| turn * *p).collect();
                 iep_geom::bounding_box(&turned)

@@ -43,7 +43,7 @@ fn three_lit_views_and_the_pose_slider_moves_only_the_result() {
     let codes = raw.codes(&scene.pose.mesh).unwrap();
     let pca = &model.metadata().pose_pca;
     let mut offscreen = Offscreen::new(W, H).unwrap();
-    let (min, max) = scene.bounds();
+    let (min, max) = scene.bounds(Default::default());
     let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
 
     let mut frames = Vec::new();
@@ -54,7 +54,7 @@ fn three_lit_views_and_the_pose_slider_moves_only_the_result() {
         };
         let code = controls.code(&codes.pose, &codes.shape, pca);
         scene.result = Some(Arc::new(raw.decode(&code).unwrap()));
-        offscreen.set_scene(&scene, PerRole::default());
+        offscreen.set_scene(&scene, PerRole::default(), Default::default());
         let image = offscreen.render(&camera, false).unwrap();
         assert_eq!(image.dimensions(), (3 * W, H));
         for (i, role) in Role::ALL.iter().enumerate() {
@@ -123,9 +123,9 @@ fn the_geometric_method_shows_b_in_the_pose_of_a_without_a_model() {
     let mut offscreen = Offscreen::new(W, H).unwrap();
     let mut render = |scene: &mut Scene, t: f32| {
         scene.result = Some(Arc::new(blend(t)));
-        let (min, max) = scene.bounds();
+        let (min, max) = scene.bounds(Default::default());
         let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
-        offscreen.set_scene(scene, PerRole::default());
+        offscreen.set_scene(scene, PerRole::default(), Default::default());
         offscreen.render(&camera, false).unwrap()
     };
     let image = render(&mut scene, 1.0);
@@ -243,20 +243,20 @@ fn a_mesh_of_the_same_vertex_count_and_other_faces_is_drawn_with_its_own_faces()
         shape: loaded(mesh),
         result: None,
     };
-    let (min, max) = scene(&sphere).bounds();
+    let (min, max) = scene(&sphere).bounds(Default::default());
     let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
     let mut reused = Offscreen::new(W, H).unwrap();
-    reused.set_scene(&scene(&sphere), PerRole::default());
-    reused.set_scene(&scene(&half), PerRole::default());
+    reused.set_scene(&scene(&sphere), PerRole::default(), Default::default());
+    reused.set_scene(&scene(&half), PerRole::default(), Default::default());
     let mut fresh = Offscreen::new(W, H).unwrap();
-    fresh.set_scene(&scene(&half), PerRole::default());
+    fresh.set_scene(&scene(&half), PerRole::default(), Default::default());
     let [a, b] = [&reused, &fresh].map(|o| o.render(&camera, false).unwrap());
     let differ = changed_fraction(&view(&a, 0), &view(&b, 0));
     assert!(
         differ < 0.001,
         "{differ:.3} of the pixels differ from a fresh upload"
     );
-    fresh.set_scene(&scene(&sphere), PerRole::default());
+    fresh.set_scene(&scene(&sphere), PerRole::default(), Default::default());
     let sphere_image = fresh.render(&camera, false).unwrap();
     assert!(
         changed_fraction(&view(&sphere_image, 0), &view(&b, 0)) > 0.05,
@@ -289,7 +289,7 @@ fn a_y_up_pair_is_seen_standing_as_a_z_up_one_is() {
     let aspect = W as f32 / H as f32;
     let mut offscreen = Offscreen::new(W, H).unwrap();
     let mut render = |scene: &Scene, camera: &OrbitCamera| {
-        offscreen.set_scene(scene, PerRole::default());
+        offscreen.set_scene(scene, PerRole::default(), Default::default());
         offscreen.render(camera, false).unwrap()
     };
     let standing = render(&ours, &ours.camera(Axes::default(), aspect));
@@ -299,22 +299,72 @@ fn a_y_up_pair_is_seen_standing_as_a_z_up_one_is() {
         assert!(differ < 0.002, "view {v}: {differ:.4} of the pixels differ");
     }
     // Seen in the file's own axes instead (as before frames were read), it lies on its back.
-    let (min, max) = smpl.bounds();
+    let (min, max) = smpl.bounds(Default::default());
     let lying = render(&smpl, &OrbitCamera::fit(min, max, aspect));
     assert!(changed_fraction(&view(&standing, 1), &view(&lying, 1)) > 0.05);
+    // a alone in SMPL's frame, in centimetres and 5 m away, beside b in ours: a is drawn in
+    // b's frame and units, at b's bounding-box centre, so the views are those of the pair in
+    // ours with a moved there.
+    let moved = |loaded: &Loaded, by: glam::Vec3| Loaded {
+        mesh: Arc::new(
+            loaded
+                .mesh
+                .with_positions(loaded.mesh.positions().iter().map(|&p| p + by).collect())
+                .unwrap(),
+        ),
+        path: loaded.path.clone(),
+    };
+    let centre = |m: &Mesh| {
+        let (lo, hi) = iep_geom::bounding_box(m.positions());
+        (lo + hi) / 2.0
+    };
+    let to_b = centre(&ours.shape.mesh) - centre(&ours.pose.mesh);
+    let reference = Scene {
+        pose: moved(&ours.pose, to_b),
+        ..ours.clone()
+    };
+    let far = to_smpl(&ours.pose);
+    let centimetres = far
+        .mesh
+        .positions()
+        .iter()
+        .map(|&p| p * 100.0 + glam::Vec3::new(500.0, 0.0, 0.0))
+        .collect();
+    let mixed = Scene {
+        pose: Loaded {
+            mesh: Arc::new(far.mesh.with_positions(centimetres).unwrap()),
+            path: far.path,
+        },
+        ..ours.clone()
+    };
+    let drawn = mixed.drawn(Role::Pose, Axes::default()).unwrap();
+    let off = drawn
+        .positions()
+        .iter()
+        .zip(reference.pose.mesh.positions())
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0f32, f32::max);
+    assert!(off < 1e-4, "a drawn {off} m from where it should be");
+    let expected = render(&reference, &reference.camera(Axes::default(), aspect));
+    let beside = render(&mixed, &mixed.camera(Axes::default(), aspect));
+    for v in 0..2 {
+        let differ = changed_fraction(&view(&expected, v), &view(&beside, v));
+        assert!(differ < 0.002, "view {v}: {differ:.4} of the pixels differ");
+    }
 }
 
 #[test]
 fn colour_maps_change_the_colours_not_the_coverage() {
     let scene = scene();
     let mut offscreen = Offscreen::new(W, H).unwrap();
-    let (min, max) = scene.bounds();
+    let (min, max) = scene.bounds(Default::default());
     let camera = OrbitCamera::fit(min, max, W as f32 / H as f32);
-    offscreen.set_scene(&scene, PerRole::default());
+    offscreen.set_scene(&scene, PerRole::default(), Default::default());
     let plain = offscreen.render(&camera, false).unwrap();
     offscreen.set_scene(
         &scene,
         PerRole::from([ColourMap::Patches, ColourMap::Ranking, ColourMap::Plain]),
+        Default::default(),
     );
     let mapped = offscreen.render(&camera, false).unwrap();
     for i in 0..2 {
@@ -331,7 +381,7 @@ fn colour_maps_change_the_colours_not_the_coverage() {
     }
     // The empty result view is background only.
     assert!(coverage(&plain, 2 * W, 3 * W, BACKGROUND).foreground < 1e-3);
-    offscreen.set_scene(&scene, PerRole::default());
+    offscreen.set_scene(&scene, PerRole::default(), Default::default());
     let wire = offscreen.render(&camera, true).unwrap();
     assert!(changed_fraction(&view(&plain, 0), &view(&wire, 0)) > 0.02);
 }

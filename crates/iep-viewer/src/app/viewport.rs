@@ -57,7 +57,8 @@ impl ViewerApp {
     /// Uploads `role`'s mesh with its colours, plain where they are for another vertex count.
     fn upload(&mut self, role: Role) {
         let state = &self.gpu.state;
-        let mesh = self.scene.mesh(role).map(AsRef::as_ref);
+        let drawn = self.scene.drawn(role, self.transfer.axes);
+        let mesh = drawn.as_deref();
         let colours: Option<Vec<[f32; 3]>> = mesh.map(|m| match &self.view.colourings[role] {
             Some(c) if c.colours.len() == m.vertex_count() => c.colours.clone(),
             _ => vec![crate::colormap::PLAIN; m.vertex_count()],
@@ -121,8 +122,8 @@ impl ViewerApp {
 
     /// Picks the vertex under the click on `role`'s view (none where the click missed).
     fn pick_vertex(&mut self, role: Role, response: &egui::Response) {
-        let (Some(at), Some(mesh)) = (response.interact_pointer_pos(), self.scene.mesh(role))
-        else {
+        let drawn = self.scene.drawn(role, self.transfer.axes);
+        let (Some(at), Some(mesh)) = (response.interact_pointer_pos(), drawn) else {
             return;
         };
         let rect = response.rect;
