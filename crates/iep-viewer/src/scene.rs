@@ -213,21 +213,23 @@ impl Scene {
     ///
     /// ```
     /// use std::sync::Arc;
+    /// use iep_geom::frame::{Axes, Axis};
     /// use iep_viewer::role::Role;
     /// use iep_viewer::scene::{Loaded, Scene};
     /// let b = Arc::new(iep_geom::primitives::icosphere(2));
-    /// // a: the same sphere in centimetres, 5 m away.
+    /// // a: the same sphere in centimetres, 5 m away (a sphere has no frame of its own: given).
     /// let far = b.positions().iter().map(|&p| p * 100.0 + glam::Vec3::new(500.0, 0.0, 0.0));
     /// let a = Arc::new(b.with_positions(far.collect()).unwrap());
-    /// let loaded = |mesh: &Arc<_>| Loaded { mesh: mesh.clone(), path: "sphere".into() };
+    /// let loaded = |mesh: &Arc<iep_geom::Mesh>| Loaded { mesh: mesh.clone(), path: "sphere".into() };
     /// let scene = Scene { pose: loaded(&a), shape: loaded(&b), result: None };
-    /// let drawn = scene.drawn(Role::Pose, Default::default()).unwrap();
+    /// let axes = Axes { up: Some(Axis::PosZ), front: Some(Axis::NegY) };
+    /// let drawn = scene.drawn(Role::Pose, axes).unwrap();
     /// let off = drawn.positions().iter().zip(b.positions()).map(|(p, q)| p.distance(*q));
     /// assert!(off.fold(0.0f32, f32::max) < 1e-4);
-    /// assert!(Arc::ptr_eq(&scene.drawn(Role::Shape, Default::default()).unwrap(), &b));
+    /// assert!(Arc::ptr_eq(&scene.drawn(Role::Shape, axes).unwrap(), &b));
     /// // In b's frame and units, a is drawn where it is.
     /// let near = Scene { pose: loaded(&b), ..scene };
-    /// assert!(Arc::ptr_eq(&near.drawn(Role::Pose, Default::default()).unwrap(), &b));
+    /// assert!(Arc::ptr_eq(&near.drawn(Role::Pose, axes).unwrap(), &b));
     /// ```
     pub fn drawn(&self, role: Role, axes: iep_geom::Axes) -> Option<Arc<Mesh>> {
         let mesh = self.mesh(role)?;
