@@ -37,7 +37,7 @@ def test_a_real_pose_on_a_real_body_without_correspondence(
     unchanged = iep_geom.disentanglement_error(shape[0], answer)
     v, faces = iep_train.transfer(pose, shape)
     np.testing.assert_array_equal(faces, shape[1])
-    # The goal on real meshes (0.3×; the bundle: 0.22× and 0.12×).
+    # The goal on real meshes (0.3×; the bundle: 0.20× and 0.13×).
     assert iep_geom.disentanglement_error(v, answer) < 0.3 * unchanged
     assert iep_geom.edge_length_error(v, shape[0], shape[1]) < 0.04
 
@@ -54,7 +54,7 @@ def test_cesiumman_walks_on_its_own_bind_pose() -> None:
     shape, answer = without_correspondence(pose, real("cesiumman_bind"))
     unchanged = iep_geom.disentanglement_error(shape[0], answer)
     v, _ = iep_train.transfer(pose, shape)
-    # The floor on real meshes (0.5×; the bundle: 0.44×).
+    # The floor on real meshes (0.5×; the bundle: 0.41×).
     assert iep_geom.disentanglement_error(v, answer) < 0.5 * unchanged
     assert iep_geom.edge_length_error(v, shape[0], shape[1]) < 0.02
 

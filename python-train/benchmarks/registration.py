@@ -3,14 +3,18 @@ registration): the pose source on the 2,500-vertex topology and the shape source
 6,890-vertex one, and the reverse, so that the model must be used.
 
 ``--pairs`` pairs of held-out synthetic bodies (subjects drawn with a seed no training set
-uses, named poses at random); the ground truth is the shape source's subject in the pose
+uses, ``--seed``, named poses at random); the ground truth is the shape source's subject in the pose
 source's pose. Rows: "shape unchanged", the geometric transfer on the same bodies with
 correspondence (both on 6,890 vertices), and ``iep_train.transfer`` with the bundled model,
 refined, registered, fitted (``fit``), and fitted and registered (the default). Mean vertex
 distance to the ground truth after bounding-box centring, mean relative edge-length error, and
 seconds a pair on ``--threads`` threads (the registration's factorisation included).
+Each ``--weights W1,W2,…`` adds a row: the fitted, refined result registered with those soft
+weights (a schedule, ``iep_geom.Registration``'s ``weights``) and refined again, timed
+without the fit (how the default weight was chosen: docs/EVALUATION.md).
 
     .venv/bin/python python-train/benchmarks/registration.py [--pairs 6] [--threads 1]
+        [--seed 12345] [--weights 1e-3,3e-4 --weights 1e-2 …]
 """
 
 from __future__ import annotations
@@ -24,6 +28,14 @@ def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pairs", type=int, default=6)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--seed", type=int, default=12345, help="the subjects' seed")
+    parser.add_argument(
+        "--weights",
+        action="append",
+        default=[],
+        type=lambda text: [float(w) for w in text.split(",")],
+        help="a row registered with these soft weights, comma-separated (repeatable)",
+    )
     return parser.parse_args()
 
 
@@ -35,11 +47,12 @@ def main() -> None:
     import torch
 
     import iep_train
+    from iep_train.answers import register
     from iep_train.data import bodies, poses
 
     torch.set_num_threads(args.threads)
     rng = np.random.default_rng(5)
-    subjects = bodies.sample_subjects(args.pairs, 12345)
+    subjects = bodies.sample_subjects(args.pairs, args.seed)
     named = poses.named_poses()
     names = sorted(named)
     fine, coarse = bodies.topology("6890"), bodies.topology("2500")
@@ -84,6 +97,11 @@ def main() -> None:
             pair["pose"], pair["shape"]
         )[0],
     }
+
+    for weights in args.weights:
+        answers[f"model, fitted, refined, registered at {weights} (the fit's time left out)"] = (
+            lambda pair, w=weights: register(pair["fitted"], *pair["pose"], *pair["shape"], w)
+        )
     for pose_topology, shape_topology in ((coarse, fine), (fine, coarse)):
         f32 = np.float32
         pairs = [
@@ -95,6 +113,9 @@ def main() -> None:
             }
             for a, b in bodies_of
         ]
+        if args.weights:  # the fitted, refined results once, for every row of weights
+            for pair in pairs:
+                pair["fitted"] = iep_train.transfer(pair["pose"], pair["shape"], register=False)[0]
         print(f"\npose sources on {pose_topology.name}, shape sources on {shape_topology.name}")
         print("| answer | vertex error | edge-length error | time a pair |")
         print("|---|---|---|---|")

@@ -22,8 +22,10 @@
 //!
 //! The ARAP system (the shape source's cotangent stiffness plus the soft weight on every
 //! vertex) is factored once per weight in [`Registration::new`], for every pose put on that
-//! shape source. The weight falls over the rounds (a schedule: firm first, so that the body
-//! moves onto the surface, looser last, so that it settles back into its own edges).
+//! shape source. Several weights are a schedule, each used for an equal share of the rounds
+//! (firm first, so that the body moves onto the surface, looser last, so that it settles back
+//! into its own edges); the default is one weight, chosen for a result that starts near its
+//! pose (the model's, its code fitted).
 //!
 //! ```
 //! use glam::Vec3;
@@ -76,14 +78,14 @@ pub struct RegisterOptions {
 }
 
 impl Default for RegisterOptions {
-    /// 8 rounds of 3 iterations, weights 1e-3 then 3e-4, normals within 72°, outliers past 5×
-    /// the median, with reverse matches, at the shape source's area (docs/EVALUATION.md has
-    /// the measurements behind them).
+    /// 8 rounds of 3 iterations at weight 3e-3, normals within 72°, outliers past 5× the
+    /// median, with reverse matches, at the shape source's area (docs/EVALUATION.md has the
+    /// measurements behind them).
     fn default() -> Self {
         RegisterOptions {
             rounds: 8,
             iterations: 3,
-            weights: vec![1e-3, 3e-4],
+            weights: vec![3e-3],
             min_normal_cos: 0.3,
             outlier: 5.0,
             reverse: true,

@@ -84,12 +84,13 @@ def register(
     pose_faces: np.ndarray | None,
     shape: np.ndarray,
     faces: np.ndarray,
+    weights: list[float] | None = None,
 ) -> np.ndarray:
     """A refined result fitted onto the pose source's own surface (its faces, or its points
     where ``pose_faces`` is None) while keeping the shape source's body
-    (``iep_geom.Registration``), then refined again: the steps ``iep`` takes after the
-    network."""
-    fitted = iep_geom.Registration(shape, faces).fit(
+    (``iep_geom.Registration``, with its soft ``weights`` where given, iep-geom's default
+    where None), then refined again: the steps ``iep`` takes after the network."""
+    fitted = iep_geom.Registration(shape, faces, weights=weights).fit(
         np.ascontiguousarray(result, dtype=np.float32), pose, pose_faces
     )
     return refine(fitted, shape, faces)
