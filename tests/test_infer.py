@@ -593,7 +593,10 @@ def test_python_transfer_is_the_pipeline_iep_transfer_runs(
         (a, b, [*fixture, "--method", "model"], {**unfitted, "method": "model"}),
         (a_smpl, shape_smpl, fixture, unfitted),
         (a_smpl, shape_smpl, [*fixture, *given], {**unfitted, "up": "+y", "front": "+z"}),
-        # The bundled model, fitted: within the fit's own rounding (a millimetre or two).
+        # The bundled model, fitted and registered: the fit carries a float's rounding on (a
+        # tenth of a millimetre), and the registration's closest-point matches are
+        # discontinuous, so a vertex whose nearest face flips moves by up to a centimetre or
+        # so while the body stays put: a millimetre on average, 3 cm at most.
         (a, b, ["--method", "model"], {"method": "model"}),
     ]
     for k, (pose, shape, flags, options) in enumerate(cases):
@@ -603,11 +606,14 @@ def test_python_transfer_is_the_pipeline_iep_transfer_runs(
         cli, cli_faces = iep_geom.load_mesh(out)
         got, faces = iep_train.transfer(pose, shape, **options)
         np.testing.assert_array_equal(faces, cli_faces)
-        atol = 5e-3 if k == len(cases) - 1 else 2e-5
-        np.testing.assert_allclose(got, cli, rtol=0, atol=atol, err_msg=f"case {k}: {flags}")
-    # The last case's fit moves the result by far more than that tolerance.
+        if k < len(cases) - 1:
+            np.testing.assert_allclose(got, cli, rtol=0, atol=2e-5, err_msg=f"case {k}: {flags}")
+        else:
+            apart = np.linalg.norm(got - cli, axis=1)
+            assert apart.mean() < 1e-3 and apart.max() < 3e-2, (apart.mean(), apart.max())
+    # The last case's fit moves the result by far more than that on average.
     unfitted_b, _ = iep_train.transfer(a, b, method="model", fit=False)
-    assert np.abs(unfitted_b - cli).max() > 5 * 5e-3
+    assert np.linalg.norm(unfitted_b - cli, axis=1).mean() > 5e-3
     # Arrays are taken as files are.
     v, f = iep_geom.load_mesh(a)
     got, _ = iep_train.transfer((v, f), iep_geom.load_mesh(b))

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{max_distance, mesh, moved, turns};
+use common::{assert_registered_alike, mesh, moved, turns};
 use iep_geom::glam::Vec3;
 use iep_geom::{Axes, Mesh, Surface, bounding_box_center, edge_length_error};
 use iep_infer::{Pipeline, PoseSource};
@@ -87,6 +87,5 @@ fn registration_brings_the_result_onto_the_pose_source_keeping_the_body() {
         .transfer(&pose)
         .unwrap();
     let second = pipeline(moved(&b, r2, t), true).transfer(&pose).unwrap();
-    let d = max_distance(&second, &moved(&first, r2 * r1.transpose(), t));
-    assert!(d < 5e-3, "{d}");
+    assert_registered_alike(&second, &moved(&first, r2 * r1.transpose(), t), 1.0);
 }

@@ -7,7 +7,7 @@ mod common;
 
 use std::sync::Arc;
 
-use common::{max_distance, mesh, moved, turns};
+use common::{assert_registered_alike, max_distance, mesh, moved, turns};
 use iep_geom::glam::{DMat3, DVec3, Vec3};
 use iep_geom::{Axes, Axis, Frame};
 use iep_infer::{Pipeline, PoseSource};
@@ -111,13 +111,9 @@ fn meshes_in_other_units_get_the_result_in_theirs() {
     let decimetres = common::pipeline(scaled(&b, 10.0), Axes::default(), true, true)
         .transfer(&pose)
         .unwrap();
-    let d = max_distance(&decimetres, &scaled(&ours, 10.0));
-    assert!(d < 10.0 * TOLERANCE, "{d} dm");
+    assert_registered_alike(&decimetres, &scaled(&ours, 10.0), 10.0);
     let from_millimetres = common::pipeline(b, Axes::default(), true, true)
         .transfer(&PoseSource::from(scaled(&a, 1000.0)))
         .unwrap();
-    // The pose-code fit's Adam steps (each a step of about its rate, whatever the gradient's
-    // size) carry the rounding of the unit change a little further than the other steps.
-    let d = max_distance(&from_millimetres, &ours);
-    assert!(d < 2.5 * TOLERANCE, "{d}");
+    assert_registered_alike(&from_millimetres, &ours, 1.0);
 }

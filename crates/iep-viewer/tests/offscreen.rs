@@ -189,9 +189,21 @@ fn the_models_result_at_rest_is_the_command_lines_and_moving_a_control_leaves_th
             .map(|(p, q)| p.distance(*q))
             .fold(0.0f32, f32::max)
     };
-    // The fit's float rounding moves a result by about a millimetre (MODEL_CONTRACT.md).
+    // The fit carries a float's rounding on (MODEL_CONTRACT.md), and the registration's
+    // closest-point matches are discontinuous: a vertex whose nearest face flips moves by up
+    // to a centimetre or so while the body stays put.
     let off_cli = furthest(&at_rest, &cli);
-    assert!(off_cli < 5e-3, "{off_cli} m from the command line's");
+    let mean = at_rest
+        .positions()
+        .iter()
+        .zip(cli.positions())
+        .map(|(p, q)| p.distance(*q))
+        .sum::<f32>()
+        / at_rest.vertex_count() as f32;
+    assert!(
+        mean < 1e-3 && off_cli < 3e-2,
+        "{mean} m on average, {off_cli} m at most from the command line's"
+    );
     // Not the network's code decoded and refined, which is what the viewer showed before.
     let codes = viewer.codes(a).unwrap();
     let unfitted = viewer.decode(&codes.pose).unwrap();

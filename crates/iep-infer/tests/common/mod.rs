@@ -38,11 +38,28 @@ pub fn moved(mesh: &Mesh, m: DMat3, t: Vec3) -> Mesh {
 }
 
 pub fn max_distance(a: &Mesh, b: &Mesh) -> f32 {
+    distances(a, b).fold(0.0, f32::max)
+}
+
+fn distances<'m>(a: &'m Mesh, b: &'m Mesh) -> impl Iterator<Item = f32> + 'm {
     a.positions()
         .iter()
         .zip(b.positions())
         .map(|(p, q)| p.distance(*q))
-        .fold(0.0, f32::max)
+}
+
+/// Asserts that two results of the default path (fitted and registered) for inputs that
+/// differ by float rounding alone agree, in units of `metre` (1 for metres): within a
+/// millimetre on average and 3 cm at every vertex. The fit carries the rounding on (a tenth
+/// of a millimetre), and the registration's closest-point matches are discontinuous: a vertex
+/// whose nearest face flips moves by up to a centimetre or so while the body stays put.
+pub fn assert_registered_alike(a: &Mesh, b: &Mesh, metre: f32) {
+    let mean = distances(a, b).sum::<f32>() / a.vertex_count() as f32;
+    let max = max_distance(a, b);
+    assert!(
+        mean < 1e-3 * metre && max < 3e-2 * metre,
+        "{mean} on average, {max} at most"
+    );
 }
 
 /// Two random turns whose turned bodies' frames both are far from every axis (so that
