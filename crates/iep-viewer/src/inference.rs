@@ -40,8 +40,8 @@ pub fn pipeline(shape: Arc<Mesh>, model: Option<Arc<Model>>, refine: bool, axes:
 /// The result of `route` with `controls` for `pose` on the pipeline's shape source, computed
 /// at once: with the model, a's and b's codes are encoded and a's fitted ([`Encoded`]), then
 /// moved by the controls and decoded as [`Request::model`] says; with the geometric method,
-/// the rotations are blended. What the window asks the worker for in steps, `--screenshot` and the motion
-/// export do at once.
+/// the rotations are blended. What the window asks the worker for in steps, `--screenshot`
+/// and the motion export do at once.
 ///
 /// ```
 /// use std::sync::Arc;
