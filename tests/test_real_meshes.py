@@ -1,25 +1,32 @@
-"""iep on meshes no one here made (assets/real/), with the bundled model: the two SMPL
+"""iep on meshes no one here made (``real/`` of the shared data folder, which the repository
+never carries: skipped, naming the path, where it is absent), with the bundled model: the two SMPL
 bodies of Neural Pose Transfer's demo in SMPL's own frame (read as y up, facing +z; each one's
 pose put on the other without correspondence lands within half the shape source's distance to
 the geometric answer, the issue's floor, its edges kept); CesiumMan, a stylised glTF figure,
 walking on its own bind pose; MakeHuman's base mesh, in decimetres, in a real SMPL pose."""
-
-from pathlib import Path
 
 import iep_geom
 import iep_train
 import numpy as np
 import pytest
 from iep_train.answers import without_correspondence
+from iep_train.data.shared import shared_file
 from iep_train.evaluate import surface_distance
 
-REAL = Path(__file__).resolve().parents[1] / "assets" / "real"
 NAMES = ("13_643", "14_664")
+
+
+def real(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """``real/{name}.obj`` of the shared data folder; the test is skipped where it is absent."""
+    try:
+        return iep_geom.load_mesh(shared_file(f"real/{name}.obj"))
+    except FileNotFoundError as absent:
+        pytest.skip(str(absent))
 
 
 @pytest.fixture(scope="module")
 def meshes() -> dict:
-    return {name: iep_geom.load_mesh(REAL / f"{name}.obj") for name in NAMES}
+    return {name: real(name) for name in NAMES}
 
 
 def test_their_frames_are_read_as_smpls(meshes: dict) -> None:
@@ -40,10 +47,6 @@ def test_a_real_pose_on_a_real_body_without_correspondence(
     # The issue's goal on real meshes (0.3×; the bundle: 0.20× and 0.13×).
     assert iep_geom.disentanglement_error(v, answer) < 0.3 * unchanged
     assert iep_geom.edge_length_error(v, shape[0], shape[1]) < 0.04
-
-
-def real(name: str) -> tuple[np.ndarray, np.ndarray]:
-    return iep_geom.load_mesh(REAL / f"{name}.obj")
 
 
 def test_cesiumman_walks_on_its_own_bind_pose() -> None:

@@ -1,4 +1,5 @@
-"""iep on meshes no one here made (``assets/real/``, sources and licences in its README):
+"""iep on meshes no one here made (``real/`` of the shared data folder, ``../shared/data`` beside
+the repository or ``$IEP_SHARED_DATA``; docs/DATA.md gives their sources and licences):
 
 - the two SMPL bodies of Neural Pose Transfer's demo (SMPL's frame: y up, facing +z): each
   one's pose on the other, the shape source's vertices shuffled so that the model must be
@@ -31,9 +32,9 @@ import numpy as np
 import iep_train
 from iep_train.answers import without_correspondence
 from iep_train.data.preview import render_grid
+from iep_train.data.shared import shared_file
 from iep_train.evaluate import surface_distance
 
-REAL = Path(__file__).resolve().parents[2] / "assets" / "real"
 #: Each mesh and the centimetres in one of its units.
 MESHES = {
     "13_643": 100.0,
@@ -109,7 +110,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, help="a PNG of the transfers without answers")
     parser.add_argument("--model", type=Path, help="the model (default: the bundled one)")
     args = parser.parse_args()
-    meshes = {name: iep_geom.load_mesh(REAL / f"{name}.obj") for name in MESHES}
+    meshes = {name: iep_geom.load_mesh(shared_file(f"real/{name}.obj")) for name in MESHES}
     for name, (v, f) in meshes.items():
         rotation = iep_geom.frame_rotation(v, f)
         print(f"{name}: up {rotation[2].round(3)}, front {(-rotation[1]).round(3)}")

@@ -40,6 +40,8 @@ pub mod ranking;
 pub mod register;
 #[cfg(feature = "motion")]
 pub mod sequence;
+#[cfg(test)]
+mod shared_data;
 pub mod smoothing;
 pub mod surface;
 pub mod topology;

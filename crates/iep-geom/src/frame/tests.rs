@@ -1,5 +1,7 @@
 //! Frame detection on the bundled bodies (z up, facing −y), turned into every axis-aligned
-//! frame and by random rotations and mirrors, and on the real bodies of `assets/real/`.
+//! frame and by random rotations and mirrors, and on the real bodies of the shared data
+//! folder's `real/` (made elsewhere, so never in the repository: `../shared/data` beside it, or
+//! `$IEP_SHARED_DATA`; the test says so and checks nothing more where it is absent).
 
 use super::*;
 use glam::{DQuat, Vec3};
@@ -56,7 +58,10 @@ fn the_real_bodies_read_as_their_files_frame() {
         "cesiumman_walk",
         "makehuman",
     ] {
-        let body = asset(&format!("real/{name}.obj"));
+        let Some(path) = crate::shared_data::shared_file(&format!("real/{name}.obj")) else {
+            return;
+        };
+        let body = crate::load_mesh(path).unwrap();
         assert_eq!(Frame::detect(&body).unwrap(), file, "{name}");
     }
 }
