@@ -44,6 +44,7 @@ pub mod sequence;
 mod shared_data;
 pub mod smoothing;
 pub mod surface;
+pub mod surface_map;
 pub mod topology;
 pub mod units;
 
@@ -71,6 +72,7 @@ pub use smoothing::{
     DEFAULT_LAMBDA, GROUP_ITERATIONS, SmoothedCopy, laplacian_group, smooth, smooth_many,
 };
 pub use surface::Surface;
+pub use surface_map::SurfaceMap;
 pub use topology::Topology;
 pub use units::unit_factor;
 

@@ -23,20 +23,23 @@ use crate::mesh::Mesh;
 const CANDIDATES: usize = 16;
 
 /// A point of a surface nearest to a query, with the surface's normal there (a mesh's face
-/// normal; none for a point set).
+/// normal; none for a point set) and the face it lies on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hit {
     /// The point.
     pub point: Vec3,
     /// The unit normal of the face it lies on.
     pub normal: Option<Vec3>,
+    /// The index of the mesh's face it lies on (none for a point set).
+    pub face: Option<u32>,
 }
 
-/// A triangle in the tree: its corners and unit normal.
+/// A triangle in the tree: its corners, unit normal and index among the mesh's faces.
 #[derive(Debug, Clone, Copy)]
 struct Triangle {
     corners: [Vec3; 3],
     normal: Vec3,
+    face: u32,
 }
 
 impl RTreeObject for Triangle {
@@ -83,12 +86,15 @@ impl Surface {
         let triangles = mesh
             .faces()
             .iter()
-            .filter_map(|f| {
+            .zip(0..)
+            .filter_map(|(f, face)| {
                 let corners = f.map(|i| p[i as usize]);
                 let normal = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
-                normal
-                    .try_normalize()
-                    .map(|normal| Triangle { corners, normal })
+                normal.try_normalize().map(|normal| Triangle {
+                    corners,
+                    normal,
+                    face,
+                })
             })
             .collect();
         Surface {
@@ -157,6 +163,7 @@ impl Surface {
             return self.points.nearest_neighbor(p.to_array()).map(|q| Hit {
                 point: Vec3::from_array(*q.geom()),
                 normal: None,
+                face: None,
             });
         };
         let agrees = |t: &Triangle| facing.is_none_or(|(n, min_cos)| t.normal.dot(n) >= min_cos);
@@ -175,6 +182,7 @@ impl Surface {
             Hit {
                 point: closest_point_on_triangle(p, a, b, c),
                 normal: Some(t.normal),
+                face: Some(t.face),
             }
         })
     }
@@ -222,6 +230,30 @@ pub fn closest_point_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
     }
     let denominator = 1.0 / (va + vb + vc);
     a + ab * (vb * denominator) + ac * (vc * denominator)
+}
+
+/// The barycentric weights of `p` (a point of the triangle's plane) in the triangle `a b c`:
+/// `p = w.x a + w.y b + w.z c` with `w.x + w.y + w.z = 1`; a degenerate triangle gives `a`'s
+/// corner all the weight.
+///
+/// ```
+/// use glam::Vec3;
+/// use iep_geom::surface::barycentric;
+/// let (a, b, c) = (Vec3::ZERO, Vec3::X, Vec3::Y);
+/// let w = barycentric(Vec3::new(0.25, 0.5, 0.0), a, b, c);
+/// assert!(w.distance(Vec3::new(0.25, 0.25, 0.5)) < 1e-6);
+/// ```
+pub fn barycentric(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d00, d01, d11) = (ab.dot(ab), ab.dot(ac), ac.dot(ac));
+    let (d20, d21) = (ap.dot(ab), ap.dot(ac));
+    let denominator = d00 * d11 - d01 * d01;
+    if denominator.abs() <= f32::EPSILON * d00 * d11 {
+        return Vec3::X;
+    }
+    let v = (d11 * d20 - d01 * d21) / denominator;
+    let w = (d00 * d21 - d01 * d20) / denominator;
+    Vec3::new(1.0 - v - w, v, w)
 }
 
 #[cfg(test)]
