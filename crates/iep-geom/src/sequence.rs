@@ -1,6 +1,8 @@
-//! Motion sequences: frames of one topology, read from a folder of meshes in name order or
-//! from one `{subject}_{sequence}` entry of a DFAUST `registrations_*.hdf5` file (a dataset of
-//! shape `[vertices, 3, frames]` beside a `faces` dataset of shape `[faces, 3]`).
+//! Motion sequences: frames of one topology, read from a folder of meshes in name order, from
+//! one `{subject}_{sequence}` entry of a DFAUST `registrations_*.hdf5` file (a dataset of
+//! shape `[vertices, 3, frames]` beside a `faces` dataset of shape `[faces, 3]`), or from an
+//! animation of a glTF file (`walk.glb`, `walk.glb:CLIP`; [`crate::io::GltfScene`]), sampled
+//! at its own rate.
 //!
 //! ```
 //! # let dir = tempfile::tempdir().unwrap();
@@ -20,6 +22,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 use crate::error::{GeomError, Result};
+use crate::io::GltfScene;
 use crate::mesh::Mesh;
 
 /// The frames of a motion, one topology (each frame shares the first frame's).
@@ -31,10 +34,19 @@ pub struct Sequence {
 }
 
 impl Sequence {
-    /// Reads `spec`: a folder of OBJ/PLY frames, or `FILE.hdf5:KEY` (a DFAUST entry).
+    /// Reads `spec`: a folder of OBJ/PLY frames, `FILE.hdf5:KEY` (a DFAUST entry), or
+    /// `FILE.glb` / `FILE.glb:CLIP` (a glTF animation, the first where none is named, at its
+    /// own frame rate; `.gltf` alike).
     pub fn open(spec: &str) -> Result<Sequence> {
-        if let Some((file, key)) = split_hdf5_spec(spec) {
+        if let Some((file, key)) = split_spec(spec, &[".hdf5", ".h5"]) {
             return Sequence::read_dfaust(Path::new(file), key);
+        }
+        if let Some((file, clip)) = split_spec(spec, &[".glb", ".gltf"]) {
+            return GltfScene::read(file)?.motion(Some(clip), None);
+        }
+        let lower = spec.to_ascii_lowercase();
+        if lower.ends_with(".glb") || lower.ends_with(".gltf") {
+            return GltfScene::read(spec)?.motion(None, None);
         }
         Sequence::read_folder(Path::new(spec))
     }
@@ -229,11 +241,11 @@ impl Sequence {
     }
 }
 
-/// `FILE.hdf5:KEY` split into the file and the key, if `spec` is one.
-fn split_hdf5_spec(spec: &str) -> Option<(&str, &str)> {
+/// `FILE.EXT:KEY` split into the file and the key, if `spec` is one for one of `extensions`.
+fn split_spec<'s>(spec: &'s str, extensions: &[&str]) -> Option<(&'s str, &'s str)> {
     let lower = spec.to_ascii_lowercase();
-    [".hdf5:", ".h5:"].iter().find_map(|ext| {
-        let at = lower.rfind(ext)? + ext.len() - 1;
+    extensions.iter().find_map(|ext| {
+        let at = lower.rfind(&format!("{ext}:"))? + ext.len();
         Some((&spec[..at], &spec[at + 1..]))
     })
 }
@@ -351,12 +363,19 @@ mod tests {
     }
 
     #[test]
-    fn hdf5_specs_split_at_the_extension() {
+    fn specs_split_at_the_extension() {
+        let hdf5 = [".hdf5", ".h5"];
         assert_eq!(
-            split_hdf5_spec("a/b.hdf5:50000_x"),
+            split_spec("a/b.hdf5:50000_x", &hdf5),
             Some(("a/b.hdf5", "50000_x"))
         );
-        assert_eq!(split_hdf5_spec("c:/d.H5:k"), Some(("c:/d.H5", "k")));
-        assert_eq!(split_hdf5_spec("frames/"), None);
+        assert_eq!(split_spec("c:/d.H5:k", &hdf5), Some(("c:/d.H5", "k")));
+        assert_eq!(split_spec("frames/", &hdf5), None);
+        let gltf = [".glb", ".gltf"];
+        assert_eq!(
+            split_spec("m/walk.glb:Run", &gltf),
+            Some(("m/walk.glb", "Run"))
+        );
+        assert_eq!(split_spec("m/walk.glb", &gltf), None);
     }
 }

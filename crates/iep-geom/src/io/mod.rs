@@ -1,4 +1,6 @@
-//! Reading and writing meshes: OBJ and PLY, chosen by the file's extension.
+//! Reading and writing meshes: OBJ and PLY, chosen by the file's extension; glTF scenes
+//! (`.glb`, `.gltf`) read at rest, or posed by their animations ([`GltfScene`], feature
+//! `motion`).
 //!
 //! Vertex order is kept exactly as in the file, unreferenced vertices included: across meshes
 //! of one topology, vertex `i` is the correspondence. Writes are atomic (a temporary file in
@@ -9,6 +11,8 @@
 mod corpus_tests;
 #[cfg(feature = "motion")]
 mod glb;
+#[cfg(feature = "motion")]
+mod gltf_scene;
 #[cfg(test)]
 mod mutation_tests;
 mod obj;
@@ -21,13 +25,16 @@ use glam::Vec3;
 
 #[cfg(feature = "motion")]
 pub use glb::write_motion_glb;
+#[cfg(feature = "motion")]
+pub use gltf_scene::GltfScene;
 pub use obj::{read_obj, write_obj};
 pub use ply::{PlyEncoding, read_ply, write_ply};
 
 use crate::error::{GeomError, MeshProblem, Result};
 use crate::mesh::Mesh;
 
-/// Reads an `.obj` or `.ply` mesh (extension case-insensitive).
+/// Reads an `.obj` or `.ply` mesh (extension case-insensitive), or a `.glb` / `.gltf` scene
+/// at rest ([`GltfScene::rest`]).
 ///
 /// ```
 /// # let dir = tempfile::tempdir().unwrap();
@@ -41,7 +48,23 @@ pub fn load_mesh(path: impl AsRef<Path>) -> Result<Mesh> {
     match MeshFormat::of(path)? {
         MeshFormat::Obj => read_obj(path),
         MeshFormat::Ply => read_ply(path),
+        MeshFormat::Gltf => read_gltf_rest(path),
     }
+}
+
+/// A glTF scene at rest.
+#[cfg(feature = "motion")]
+fn read_gltf_rest(path: &Path) -> Result<Mesh> {
+    Ok(GltfScene::read(path)?.rest().clone())
+}
+
+/// Without the `motion` feature, no glTF is read.
+#[cfg(not(feature = "motion"))]
+fn read_gltf_rest(path: &Path) -> Result<Mesh> {
+    Err(GeomError::Format {
+        path: path.to_path_buf(),
+        message: "this build reads no glTF (iep-geom's feature `motion` is off)".into(),
+    })
 }
 
 /// Reads the vertices of an `.obj` or `.ply` file, with or without faces: for callers that
@@ -66,6 +89,7 @@ pub fn load_points(path: impl AsRef<Path>) -> Result<Vec<Vec3>> {
     let positions = match MeshFormat::of(path)? {
         MeshFormat::Obj => obj::read_obj_parts(path)?.positions,
         MeshFormat::Ply => ply::read_ply_parts(path)?.positions,
+        MeshFormat::Gltf => read_gltf_rest(path)?.positions().to_vec(),
     };
     crate::mesh::check_finite(&positions).map_err(|problem| GeomError::InvalidMesh {
         origin: origin(path),
@@ -88,6 +112,10 @@ pub fn save_mesh(path: impl AsRef<Path>, mesh: &Mesh) -> Result<()> {
     match MeshFormat::of(path)? {
         MeshFormat::Obj => write_obj(path, mesh),
         MeshFormat::Ply => write_ply(path, mesh, PlyEncoding::BinaryLittleEndian),
+        MeshFormat::Gltf => Err(GeomError::Format {
+            path: path.to_path_buf(),
+            message: "a mesh is written as .obj or .ply (glTF files are written as motions)".into(),
+        }),
     }
 }
 
@@ -101,6 +129,7 @@ struct Parts {
 enum MeshFormat {
     Obj,
     Ply,
+    Gltf,
 }
 
 impl MeshFormat {
@@ -112,9 +141,11 @@ impl MeshFormat {
         match ext.as_deref() {
             Some("obj") => Ok(Self::Obj),
             Some("ply") => Ok(Self::Ply),
+            Some("glb" | "gltf") => Ok(Self::Gltf),
             _ => Err(GeomError::Format {
                 path: path.to_path_buf(),
-                message: "unknown mesh format: the extension must be .obj or .ply".into(),
+                message: "unknown mesh format: the extension must be .obj, .ply, .glb or .gltf"
+                    .into(),
             }),
         }
     }
