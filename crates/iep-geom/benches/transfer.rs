@@ -2,13 +2,18 @@
 //! (`assets/a.obj` in its pose onto `assets/b.obj`): one transfer with the shape source's
 //! factorisation reused ([`ShapeTransfer::transfer`]) and with it included
 //! ([`correspondence_transfer`]), and its parts, on one thread and on all of them; and a
-//! motion retargeted frame by frame on one thread (frames a second, criterion's throughput).
+//! motion retargeted frame by frame on one thread (frames a second, criterion's throughput),
+//! through shared faces and through a surface map onto b with its vertices reordered
+//! ([`MappedTransfer`], what `iep retarget` does after its anchor frame where the faces
+//! differ).
 //!
 //! `cargo bench -p iep-geom --bench transfer`; `python-train/benchmarks/transfer_vs_peers.py`
 //! times the same transfer through the binding beside numpy/scipy and libigl in one run.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use iep_geom::{Mesh, ShapeTransfer, TransferOptions, correspondence_transfer, load_mesh};
+use iep_geom::{
+    MappedTransfer, Mesh, ShapeTransfer, TransferOptions, correspondence_transfer, load_mesh,
+};
 
 fn asset(name: &str) -> Mesh {
     let path = format!("{}/../../assets/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -69,6 +74,22 @@ fn retarget(c: &mut Criterion) {
             pool.install(|| {
                 for frame in &frames {
                     drop(onto_b.transfer(frame).unwrap());
+                }
+            });
+        });
+    });
+    // b with its vertices in reverse order (other faces), known in the first frame's pose.
+    let n = shape.vertex_count() as u32;
+    let reverse = |p: &[glam::Vec3]| p.iter().rev().copied().collect::<Vec<_>>();
+    let faces = shape.faces().iter().map(|f| f.map(|v| n - 1 - v)).collect();
+    let reversed = Mesh::new(reverse(shape.positions()), faces).unwrap();
+    let posed = reverse(onto_b.transfer(&frames[0]).unwrap().positions());
+    let mapped = MappedTransfer::new(&frames[0], &reversed, &posed, options).unwrap();
+    group.bench_function("frames through a surface map", |b| {
+        b.iter(|| {
+            pool.install(|| {
+                for frame in &frames {
+                    drop(mapped.transfer(frame.positions()).unwrap());
                 }
             });
         });

@@ -35,6 +35,7 @@ pub mod laplacian;
 pub mod mesh;
 pub mod method;
 pub mod metrics;
+pub mod nearest_pose;
 pub mod primitives;
 pub mod ranking;
 pub mod register;
@@ -49,7 +50,9 @@ pub mod topology;
 pub mod units;
 
 pub use allocator::keep_freed_memory;
-pub use arap::{Arap, Constraints, ShapeTransfer, TransferOptions, correspondence_transfer};
+pub use arap::{
+    Arap, Constraints, MappedTransfer, ShapeTransfer, TransferOptions, correspondence_transfer,
+};
 pub use error::{GeomError, MeshProblem, Result};
 pub use frame::{Axes, Axis, Frame};
 pub use geodesic::{
@@ -64,6 +67,7 @@ pub use metrics::{
     DEFAULT_DISTORTION_SAMPLES, disentanglement_error, edge_length_error, geodesic_distortion,
     geodesic_distortion_per_vertex, pmd,
 };
+pub use nearest_pose::nearest_pose;
 pub use ranking::{DEFAULT_SEEDS, distortion_ranking, distortion_ranking_pair, top_n};
 pub use register::{RegisterOptions, Registration};
 #[cfg(feature = "motion")]

@@ -105,16 +105,21 @@ impl SurfaceMap {
                 positions.len()
             )));
         }
-        Ok(self
-            .corners
+        Ok(self.blend(|c, w| {
+            positions[c[0] as usize] * w.x
+                + positions[c[1] as usize] * w.y
+                + positions[c[2] as usize] * w.z
+        }))
+    }
+
+    /// `blend(corners, weights)` for each mapped point, in parallel: any quantity of the mesh
+    /// mapped onto (a rotation a vertex, say) interpolated at the points.
+    pub fn blend<T: Send>(&self, blend: impl Fn([u32; 3], Vec3) -> T + Sync) -> Vec<T> {
+        self.corners
             .par_iter()
             .zip(&self.weights)
-            .map(|(c, w)| {
-                positions[c[0] as usize] * w.x
-                    + positions[c[1] as usize] * w.y
-                    + positions[c[2] as usize] * w.z
-            })
-            .collect())
+            .map(|(&c, &w)| blend(c, w))
+            .collect()
     }
 }
 

@@ -38,6 +38,7 @@
 //! }
 //! ```
 
+mod mapped;
 mod rotation;
 mod system;
 #[cfg(test)]
@@ -52,6 +53,7 @@ use rayon::prelude::*;
 use crate::error::{GeomError, Result};
 use crate::laplacian::cotan_weights;
 use crate::mesh::Mesh;
+pub use mapped::MappedTransfer;
 use rotation::outer;
 pub use rotation::{nearest_rotation, rotation_power};
 use system::{check_every_component_is_held, constrained_vertices, factor_system};

@@ -87,6 +87,11 @@ impl ShapeTransfer {
         })
     }
 
+    /// The shape source.
+    pub fn rest(&self) -> &Mesh {
+        self.arap.rest()
+    }
+
     /// The shape source in the pose of `pose`, which must share its topology.
     pub fn transfer(&self, pose: &Mesh) -> Result<Mesh> {
         self.transfer_blend(pose, 1.0)
@@ -123,11 +128,32 @@ impl ShapeTransfer {
             .zip(pose.positions())
             .map(|(&s, &p)| s.lerp(p, t as f32))
             .collect();
-        let mut current = self.arap.solve(&blended, &targets)?;
+        self.solve(&blended, &targets)
+    }
+
+    /// The shape source with its one-rings turned by `rotations` (one a vertex) and pulled,
+    /// with the transfer's weak position weight, to `targets` (one a vertex): the global step,
+    /// then the options' further iterations. What [`ShapeTransfer::transfer`] does with the
+    /// rotations of a pose source; a deformation carried from elsewhere brings its own
+    /// ([`super::MappedTransfer`]).
+    ///
+    /// ```
+    /// use glam::{DMat3, Vec3};
+    /// use iep_geom::{ShapeTransfer, TransferOptions, primitives};
+    /// let shape = primitives::icosphere(2);
+    /// let transfer = ShapeTransfer::new(&shape, TransferOptions::default()).unwrap();
+    /// let turn = DMat3::from_rotation_z(0.5);
+    /// let targets: Vec<Vec3> =
+    ///     shape.positions().iter().map(|p| (turn * p.as_dvec3()).as_vec3()).collect();
+    /// let turned = transfer.solve(&vec![turn; shape.vertex_count()], &targets).unwrap();
+    /// assert!(turned.positions().iter().zip(&targets).all(|(a, b)| a.distance(*b) < 1e-4));
+    /// ```
+    pub fn solve(&self, rotations: &[DMat3], targets: &[Vec3]) -> Result<Mesh> {
+        let mut current = self.arap.solve(rotations, targets)?;
         for _ in 1..self.options.iterations {
-            current = self.arap.solve(&self.arap.rotations(&current)?, &targets)?;
+            current = self.arap.solve(&self.arap.rotations(&current)?, targets)?;
         }
-        shape.with_positions(current)
+        self.arap.rest().with_positions(current)
     }
 }
 
