@@ -31,6 +31,8 @@ pub struct Sequence {
     source: String,
     frames: Vec<Mesh>,
     names: Vec<String>,
+    /// The rate the frames were sampled at, where the source has one (a glTF animation).
+    fps: Option<f32>,
 }
 
 impl Sequence {
@@ -38,15 +40,21 @@ impl Sequence {
     /// `FILE.glb` / `FILE.glb:CLIP` (a glTF animation, the first where none is named, at its
     /// own frame rate; `.gltf` alike).
     pub fn open(spec: &str) -> Result<Sequence> {
+        Sequence::open_at(spec, None)
+    }
+
+    /// [`Sequence::open`], a glTF animation sampled at `fps` frames a second where given (other
+    /// sources have frames of their own).
+    pub fn open_at(spec: &str, fps: Option<f32>) -> Result<Sequence> {
         if let Some((file, key)) = split_spec(spec, &[".hdf5", ".h5"]) {
             return Sequence::read_dfaust(Path::new(file), key);
         }
         if let Some((file, clip)) = split_spec(spec, &[".glb", ".gltf"]) {
-            return GltfScene::read(file)?.motion(Some(clip), None);
+            return GltfScene::read(file)?.motion(Some(clip), fps);
         }
         let lower = spec.to_ascii_lowercase();
         if lower.ends_with(".glb") || lower.ends_with(".gltf") {
-            return GltfScene::read(spec)?.motion(None, None);
+            return GltfScene::read(spec)?.motion(None, fps);
         }
         Sequence::read_folder(Path::new(spec))
     }
@@ -212,7 +220,21 @@ impl Sequence {
             source,
             frames,
             names,
+            fps: None,
         })
+    }
+
+    /// The sequence, its frames sampled at `fps` frames a second (what a glTF reader knows).
+    pub fn sampled_at(self, fps: f32) -> Sequence {
+        Sequence {
+            fps: Some(fps),
+            ..self
+        }
+    }
+
+    /// The rate the frames were sampled at, where the source gave one (a glTF animation).
+    pub fn fps(&self) -> Option<f32> {
+        self.fps
     }
 
     /// Where it was read from (a folder, or `FILE.hdf5:KEY`).

@@ -365,7 +365,7 @@ impl GltfScene {
             .collect::<Result<Vec<Mesh>>>()?;
         let names = (0..count).map(|k| format!("{k:04}")).collect();
         let source = format!("{}:{}", self.source.display(), clip.name);
-        Sequence::new(source, frames, names)
+        Ok(Sequence::new(source, frames, names)?.sampled_at(fps))
     }
 
     fn invalid(&self, message: String) -> GeomError {
@@ -520,7 +520,7 @@ fn read_clip<'s>(
                 times.len()
             )));
         }
-        if times.windows(2).any(|w| !(w[1] >= w[0])) || !times.iter().all(|t| t.is_finite()) {
+        if !times.iter().all(|t| t.is_finite()) || times.windows(2).any(|w| w[1] < w[0]) {
             return Err(bad("key times that do not increase"));
         }
         channels.push(Channel {
@@ -720,7 +720,8 @@ mod tests {
         assert_eq!(motion.len(), 5);
         assert!(motion.frames()[2].positions()[2].distance(half) < 1e-5);
         // Its own rate: two keys a second apart.
-        assert_eq!(scene.motion(None, None).unwrap().len(), 2);
+        let own = scene.motion(None, None).unwrap();
+        assert_eq!((own.len(), own.fps()), (2, Some(1.0)));
     }
 
     #[test]
