@@ -36,6 +36,6 @@ pub use error::{InferError, Result};
 pub use iep_geom::{Method, Route};
 pub use metadata::{Metadata, Normalisation, PosePca};
 pub use model::{FORMAT, MIN_VERTICES, Model};
-pub use pipeline::{Codes, Pipeline, Settings};
+pub use pipeline::{Codes, MAPPED_POSITION_WEIGHT, Motion, Pipeline, Retarget, Settings};
 pub use pose::PoseCode;
 pub use source::{ModelSource, PoseSource};

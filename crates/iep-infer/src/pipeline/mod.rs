@@ -7,9 +7,15 @@ use std::sync::Arc;
 
 use iep_geom::glam::{DMat3, Vec3};
 use iep_geom::{
-    Axes, Frame, Mesh, Method, RegisterOptions, Registration, Route, ShapeTransfer, Surface,
-    TransferOptions, unit_factor,
+    Axes, Mesh, Method, RegisterOptions, Registration, Route, ShapeTransfer, Surface,
+    TransferOptions,
 };
+
+mod motion;
+mod placement;
+
+pub use motion::{MAPPED_POSITION_WEIGHT, Motion, Retarget};
+use placement::{Placed, Placement};
 
 use crate::assets::bundled;
 use crate::error::{InferError, Result};
@@ -95,57 +101,6 @@ pub struct Pipeline {
     registration: Option<Registration>,
     /// How the shape source is put into the model's frame, and the shape source put there.
     canonical: Option<(Placement, Arc<Mesh>)>,
-}
-
-/// How a mesh is put where the model reads it: turned into the canonical frame, then scaled
-/// into the model's units.
-#[derive(Debug, Clone, Copy)]
-struct Placement {
-    frame: Frame,
-    factor: f32,
-}
-
-impl Placement {
-    /// The placement of `points` (their own frame: `frame`) for `model`.
-    fn new(frame: Frame, points: &[Vec3], model: &Model) -> Placement {
-        let reference = model.metadata().normalisation.scale;
-        let factor = unit_factor(&frame.to_canonical(points), reference) as f32;
-        Placement { frame, factor }
-    }
-
-    fn to_model(self, points: &[Vec3]) -> Vec<Vec3> {
-        let turned = self.frame.to_canonical(points);
-        turned.into_iter().map(|p| p * self.factor).collect()
-    }
-
-    fn back_from_model(self, points: &[Vec3]) -> Vec<Vec3> {
-        let scaled: Vec<Vec3> = points.iter().map(|&p| p / self.factor).collect();
-        self.frame.from_canonical(&scaled)
-    }
-}
-
-/// A pose source where the model reads it.
-enum Placed {
-    Mesh(Mesh),
-    Points(Vec<Vec3>),
-}
-
-impl Placed {
-    /// The model's pose code of it.
-    fn encode(&self, model: &Model) -> Result<PoseCode> {
-        match self {
-            Placed::Mesh(mesh) => model.encode_pose(mesh),
-            Placed::Points(points) => model.encode_points(points),
-        }
-    }
-
-    /// Its surface, for the fit and the registration to match.
-    fn surface(&self) -> Surface {
-        match self {
-            Placed::Mesh(mesh) => Surface::of_mesh(mesh),
-            Placed::Points(points) => Surface::of_points(points),
-        }
-    }
 }
 
 impl Pipeline {
@@ -359,14 +314,19 @@ impl Pipeline {
         Ok(self.canonical.clone().expect("just made"))
     }
 
-    /// A pose source mesh where `model` reads it (its own frame given or detected).
-    fn canonical_pose(&self, pose: &Mesh, model: &Model) -> Result<Mesh> {
+    /// How a pose source mesh is put where `model` reads it (its own frame given or detected).
+    fn pose_placement(&self, pose: &Mesh, model: &Model) -> Result<Placement> {
         let frame = self
             .settings
             .axes
             .frame_of(pose)
             .map_err(InferError::Geom)?;
-        let placement = Placement::new(frame, pose.positions(), model);
+        Ok(Placement::new(frame, pose.positions(), model))
+    }
+
+    /// A pose source mesh where `model` reads it.
+    fn canonical_pose(&self, pose: &Mesh, model: &Model) -> Result<Mesh> {
+        let placement = self.pose_placement(pose, model)?;
         Ok(pose.with_positions(placement.to_model(pose.positions()))?)
     }
 

@@ -144,8 +144,9 @@ pub(crate) enum Command {
     Retarget {
         #[command(flatten)]
         how: HowArgs,
-        /// The motion: a folder of meshes in name order, or FILE.hdf5:KEY (a DFAUST entry,
-        /// e.g. registrations_m.hdf5:50002_running_on_spot).
+        /// The motion: a folder of meshes in name order, FILE.hdf5:KEY (a DFAUST entry, e.g.
+        /// registrations_m.hdf5:50002_running_on_spot), or FILE.glb[:CLIP] (a glTF animation,
+        /// the first where none is named).
         #[arg(long)]
         motion: String,
         /// The shape source.
@@ -158,13 +159,19 @@ pub(crate) enum Command {
         /// an animation), e.g. out.glb.
         #[arg(long, value_name = "FILE.glb")]
         glb: Option<PathBuf>,
-        /// The glTF animation's frame rate.
-        #[arg(long, default_value_t = 30.0)]
-        fps: f32,
+        /// Frames a second: a glTF motion is sampled at this rate (by default its own), and
+        /// the glTF file written plays at it (by default the motion's own, else 30).
+        #[arg(long)]
+        fps: Option<f32>,
         /// Leave frames that already exist as they are (each was written whole, atomically),
         /// so that an interrupted run finishes the rest.
         #[arg(long)]
         skip_existing: bool,
+        /// Put every frame through the whole path: by default, where the model runs, only the
+        /// first does, and the others follow it through the correspondence its result gives,
+        /// at the geometric transfer's speed (docs/USAGE.md, "Motion retargeting").
+        #[arg(long)]
+        per_frame: bool,
     },
     /// Walk the pose code from --from's to --to's on the body of --shape (the model; refined
     /// as `transfer` refines).

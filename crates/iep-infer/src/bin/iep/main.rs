@@ -4,12 +4,13 @@
 //! iep info MODEL [--json]
 //! iep transfer --pose A.obj --shape B.obj --out C.obj [--method geometric|model|auto] [--model M]
 //! iep transfer --pose DIR --shape B.obj --out DIR
-//! iep retarget --motion DIR|FILE.hdf5:KEY --shape B.obj --out DIR [--glb motion.glb]
+//! iep retarget --motion DIR|FILE.hdf5:KEY|FILE.glb[:CLIP] --shape B.obj --out DIR [--glb motion.glb]
 //! iep interpolate [--model M] --from A --to B --shape S --steps N --out DIR
 //! iep swap [--method …] A B --out DIR
 //! ```
 //!
-//! Meshes are OBJ or PLY by extension; every output is written atomically. Every command puts
+//! Meshes are OBJ or PLY by extension (a glTF scene, `.glb`, is read at rest); every output is
+//! written atomically. Every command puts
 //! poses on bodies through iep-infer's [`Pipeline`]: the default method, `auto`, uses the
 //! geometric transfer through vertex correspondence (iep-geom's ARAP, no model needed) where
 //! pose and shape source share their faces, and the model where they do not, its result
@@ -21,7 +22,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use iep_geom::Mesh;
-use iep_infer::{Batch, Job, Model, Pipeline, PoseSource, Written};
+use iep_infer::{Batch, Job, Model, PoseSource, Retarget, Written};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use args::{Cli, Command, HowArgs, ModelOnly};
@@ -52,14 +53,18 @@ fn main() -> Result<()> {
             glb,
             fps,
             skip_existing,
+            per_frame,
         } => retarget(
             &how,
             &motion,
             &shape,
             &out,
-            glb.as_deref(),
-            fps,
-            skip_existing,
+            Output {
+                glb: glb.as_deref(),
+                fps,
+                skip_existing,
+            },
+            per_frame,
         ),
         Command::Interpolate {
             how,
@@ -161,27 +166,24 @@ fn transfer(
         skip_existing,
         glb: None,
     };
-    transfer_each(&mut pipeline, &jobs, batch, |k| {
-        read_pose(&poses[k], "pose source")
+    transfer_each(&jobs, batch, |k| {
+        Ok(pipeline.transfer(&read_pose(&poses[k], "pose source")?)?)
     })?;
     Ok(())
 }
 
-/// The batch of `jobs` with the pose `pose(k)` of each put on the pipeline's shape source,
-/// behind a progress bar.
+/// The batch of `jobs`, each result made by `make(k)`, behind a progress bar.
 fn transfer_each(
-    pipeline: &mut Pipeline,
     jobs: &[Job],
     batch: Batch,
-    pose: impl Fn(usize) -> Result<PoseSource>,
+    mut make: impl FnMut(usize) -> Result<Mesh>,
 ) -> Result<Written> {
     let bar = progress(jobs.len());
     let written = batch.write(
         jobs,
         |k| -> Result<Mesh> {
             bar.set_message(jobs[k].name.clone());
-            let source = pose(k)?;
-            pipeline.transfer(&source).context(jobs[k].origin.clone())
+            make(k).context(jobs[k].origin.clone())
         },
         |done, todo| {
             bar.set_length(todo as u64);
@@ -206,16 +208,27 @@ fn transfer_each(
     Ok(written)
 }
 
+/// Where and how `retarget` writes the motion.
+struct Output<'a> {
+    glb: Option<&'a Path>,
+    /// The motion's sampling and the glTF file's rate, where given.
+    fps: Option<f32>,
+    skip_existing: bool,
+}
+
+/// Every frame of `motion` on the shape source: the frame posed most like it (the anchor)
+/// through the pipeline's whole path, the others through the correspondence it gives
+/// ([`Retarget`]), or each through the whole path with `per_frame`.
 fn retarget(
     how: &HowArgs,
     motion: &str,
     shape_path: &Path,
     out: &Path,
-    glb: Option<&Path>,
-    fps: f32,
-    skip_existing: bool,
+    output: Output,
+    per_frame: bool,
 ) -> Result<()> {
-    let motion = iep_geom::Sequence::open(motion).context("reading the motion")?;
+    let motion = iep_geom::Sequence::open_at(motion, output.fps).context("reading the motion")?;
+    let fps = output.fps.or(motion.fps()).unwrap_or(30.0);
     let mut pipeline = how.pipeline(read(shape_path, "shape source")?)?;
     let jobs: Vec<Job> = motion
         .names()
@@ -227,13 +240,24 @@ fn retarget(
         .collect();
     let batch = Batch {
         out,
-        skip_existing,
-        glb: glb.map(|g| (g, fps)),
+        skip_existing: output.skip_existing,
+        glb: output.glb.map(|g| (g, fps)),
     };
-    transfer_each(&mut pipeline, &jobs, batch, |k| {
-        Ok(PoseSource::from(motion.frames()[k].clone()))
+    let frames = motion.frames();
+    let anchor = if per_frame {
+        0
+    } else {
+        pipeline.anchor_frame(frames)?
+    };
+    let mut follow = Retarget::new(anchor, frames[anchor].clone());
+    transfer_each(&jobs, batch, |k| {
+        Ok(if per_frame {
+            pipeline.transfer(&PoseSource::from(frames[k].clone()))?
+        } else {
+            follow.frame(&mut pipeline, k, &frames[k])?
+        })
     })?;
-    if let Some(glb) = glb {
+    if let Some(glb) = output.glb {
         eprintln!("{}: {} frames at {fps} a second", glb.display(), jobs.len());
     }
     Ok(())
