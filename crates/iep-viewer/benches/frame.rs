@@ -8,7 +8,11 @@
 //!   (factored once for the pair), uploaded and drawn;
 //! - `motion frame (geometric)`: one step of a playing motion: the next frame (a's body
 //!   moving from its pose to b's) retargeted onto b with b's factorisations kept, and the
-//!   pose and result views uploaded and drawn.
+//!   pose and result views uploaded and drawn;
+//! - `motion frame (model, mapped)`: the same step onto b with its vertices reordered (so
+//!   that the model's route runs): the frame through the first frame's correspondence, as the
+//!   window plays it ([`Retarget`]: the first frame's whole path made before timing), a placed
+//!   as the window draws it ([`Scene::drawn`]), uploaded and drawn.
 //!
 //! `cargo bench -p iep-viewer --bench frame`
 
@@ -17,7 +21,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use iep_infer::{Device, Model, Route};
+use iep_infer::{Device, Model, Retarget, Route};
 use iep_viewer::camera::OrbitCamera;
 use iep_viewer::inference::{pipeline, result_for};
 use iep_viewer::offscreen::Offscreen;
@@ -114,6 +118,52 @@ fn bench(c: &mut Criterion) {
             let o = &mut offscreen;
             let colours = vec![iep_viewer::colormap::PLAIN; result.vertex_count()];
             for (role, mesh) in [(Role::Pose, &**pose), (Role::Result, &result)] {
+                o.views
+                    .set_mesh(&o.device, &o.queue, role, Some((mesh, &colours)));
+            }
+            o.views
+                .draw(&o.renderer, &o.device, &o.queue, &camera, false);
+            wait(o);
+        });
+    });
+    // b with its vertices in reverse order: no shared faces, so the model's route.
+    let n = scene.shape.mesh.vertex_count() as u32;
+    let reversed = iep_geom::Mesh::new(
+        scene.shape.mesh.positions().iter().rev().copied().collect(),
+        scene
+            .shape
+            .mesh
+            .faces()
+            .iter()
+            .map(|f| f.map(|v| n - 1 - v))
+            .collect(),
+    )
+    .unwrap();
+    let mut onto_reversed = pipeline(
+        Arc::new(reversed.clone()),
+        raw.model().ok(),
+        true,
+        Default::default(),
+    );
+    let mut retarget = Retarget::new(0, motion[0].as_ref().clone());
+    retarget.frame(&mut onto_reversed, 0, &motion[0]).unwrap();
+    let mut playing = Scene {
+        shape: Loaded {
+            mesh: Arc::new(reversed),
+            path: "b reversed".into(),
+        },
+        ..scene.clone()
+    };
+    group.bench_function("motion frame (model, mapped)", |b| {
+        b.iter(|| {
+            frame = frame % (motion.len() - 1) + 1;
+            let pose = &motion[frame];
+            let result = retarget.frame(&mut onto_reversed, frame, pose).unwrap();
+            playing.pose.mesh = pose.clone();
+            let drawn = playing.drawn(Role::Pose, Default::default()).unwrap();
+            let o = &mut offscreen;
+            let colours = vec![iep_viewer::colormap::PLAIN; result.vertex_count()];
+            for (role, mesh) in [(Role::Pose, &*drawn), (Role::Result, &result)] {
                 o.views
                     .set_mesh(&o.device, &o.queue, role, Some((mesh, &colours)));
             }

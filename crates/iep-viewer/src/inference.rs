@@ -12,7 +12,7 @@ use iep_geom::glam::DMat3;
 use iep_geom::{Axes, Mesh};
 use iep_infer::{
     Codes, Device, InferError, Metadata, Method, Model, ModelSource, Pipeline, PoseCode, PosePca,
-    PoseSource, Route, Settings,
+    PoseSource, Retarget, Route, Settings,
 };
 
 use crate::scene::Controls;
@@ -71,7 +71,12 @@ pub fn result_for(
             Request::model(&codes, controls, &model.metadata().pose_pca, refine)
         }
     };
-    request.answer(pipeline, pose, &mut None)
+    request.answer(
+        pipeline,
+        (pose, 0),
+        &mut None,
+        &mut Retarget::new(0, pose.clone()),
+    )
 }
 
 /// A pair's pose codes as the model's controls read them: a's and b's (the network's), and
@@ -111,6 +116,10 @@ pub enum Request {
         /// 0: b as it is, 1: b in a's pose.
         blend: f32,
     },
+    /// The model's refined result for a motion's frame at rest, as `iep retarget` gives it:
+    /// the first frame through the whole path, any other through the correspondence the first
+    /// frame's result gives ([`Retarget`]), at the geometric transfer's speed.
+    Mapped,
 }
 
 impl Request {
@@ -151,15 +160,20 @@ impl Request {
         }
     }
 
-    /// The result for a: b re-posed through `pipeline`; `rotations` caches a's rotations for
-    /// the geometric method.
+    /// The result for a, frame `frame` of `motion` (a motion of one frame, a, without one): b re-posed through `pipeline`; `rotations` caches a's rotations for the geometric
+    /// method.
     fn answer(
         &self,
         pipeline: &mut Pipeline,
-        pose: &Mesh,
+        (pose, frame): (&Mesh, usize),
         rotations: &mut Option<Vec<DMat3>>,
+        motion: &mut Retarget,
     ) -> Result<Mesh, InferError> {
         match self {
+            Request::Mapped => {
+                pipeline.set_refine(true);
+                motion.frame(pipeline, frame, pose)
+            }
             Request::Model {
                 code,
                 refine,
@@ -203,13 +217,18 @@ pub enum Job {
     Pair {
         /// The pair's generation, echoed in the reply.
         generation: u64,
-        /// a.
+        /// The frame `pose` is of a's motion (0 without one).
+        anchor: usize,
+        /// a, or the frame of a's motion it is anchored at (a [`Job::Frame`] follows for any
+        /// other): the pose whose result gives the motion's correspondence
+        /// ([`Request::Mapped`]).
         pose: Arc<Mesh>,
         /// b.
         shape: Arc<Mesh>,
     },
-    /// Another frame of a motion as a, on the same b (b's factorisations are kept): encode it
-    /// and fit its code.
+    /// Another frame of a motion as a, on the same b (b's factorisations are kept), and, with
+    /// `encode`, its codes encoded and fitted (what the model's controls need; a frame whose
+    /// result is [`Request::Mapped`] needs none).
     Frame {
         /// The pair's generation (a frame for an older pair is skipped).
         generation: u64,
@@ -217,6 +236,8 @@ pub enum Job {
         frame: usize,
         /// The frame.
         pose: Arc<Mesh>,
+        /// Whether to encode it.
+        encode: bool,
     },
     /// A result for the current pair.
     Result {
@@ -305,8 +326,8 @@ impl Drop for Worker {
 #[derive(Default)]
 struct Pending {
     model: Option<PathBuf>,
-    pair: Option<(u64, Arc<Mesh>, Arc<Mesh>)>,
-    frame: Option<(u64, usize, Arc<Mesh>)>,
+    pair: Option<(u64, usize, Arc<Mesh>, Arc<Mesh>)>,
+    frame: Option<(u64, usize, Arc<Mesh>, bool)>,
     result: Option<(Key, u64, Request)>,
 }
 
@@ -316,24 +337,33 @@ impl Pending {
             Job::Model(path) => self.model = Some(path),
             Job::Pair {
                 generation,
+                anchor,
                 pose,
                 shape,
             } => {
-                self.pair = Some((generation, pose, shape));
+                self.pair = Some((generation, anchor, pose, shape));
                 self.frame = None; // the new pair starts at its own a
             }
             Job::Frame {
                 generation,
                 frame,
                 pose,
-            } => self.frame = Some((generation, frame, pose)),
+                encode,
+            } => {
+                // A frame coalesced with an earlier one still encodes if that one was to.
+                let before = self
+                    .frame
+                    .as_ref()
+                    .is_some_and(|f| f.0 == generation && f.3);
+                self.frame = Some((generation, frame, pose, encode || before));
+            }
             Job::Result { key, id, request } => self.result = Some((key, id, request)),
         }
     }
 }
 
-/// The worker's pair: its generation, a, the pipeline onto b, and a's rotations once asked
-/// for.
+/// The worker's pair: its generation, a, the pipeline onto b, a's rotations once asked for,
+/// and the motion whose first frame is the pair's own a.
 struct Pair {
     generation: u64,
     /// The frame of the motion a is (0 without one).
@@ -341,6 +371,7 @@ struct Pair {
     pose: Arc<Mesh>,
     pipeline: Pipeline,
     rotations: Option<Vec<DMat3>>,
+    motion: Retarget,
 }
 
 fn run(device: Device, axes: Axes, inbox: Receiver<Job>, outbox: Sender<Reply>, notify: impl Fn()) {
@@ -369,29 +400,31 @@ fn run(device: Device, axes: Axes, inbox: Receiver<Job>, outbox: Sender<Reply>, 
                     // The pair keeps b's factorisations and takes the new model.
                     if let Some(pair) = &mut pair {
                         pair.pipeline.set_model(ModelSource::Loaded(loaded.clone()));
+                        pair.motion = pair.motion.restarted();
                     }
                     model = Some(loaded);
                 }
                 Err(e) => send(Reply::Model(Err(e))),
             }
         }
-        if let Some((generation, pose, shape)) = pending.pair {
+        if let Some((generation, anchor, pose, shape)) = pending.pair {
             pair = Some(Pair {
                 generation,
-                frame: 0,
+                frame: anchor,
+                motion: Retarget::new(anchor, pose.as_ref().clone()),
                 pose,
                 pipeline: pipeline(shape, model.clone(), true, axes),
                 rotations: None,
             });
         }
         let Some(pair) = &mut pair else { continue };
-        if let Some((generation, frame, pose)) = pending.frame
+        if let Some((generation, frame, pose, encode)) = pending.frame
             && generation == pair.generation
         {
             pair.pose = pose;
             pair.frame = frame;
             pair.rotations = None;
-            reencode = true;
+            reencode |= encode;
         }
         if let (Some(_), true) = (&model, reencode) {
             send(Reply::Codes {
@@ -406,7 +439,12 @@ fn run(device: Device, axes: Axes, inbox: Receiver<Job>, outbox: Sender<Reply>, 
         {
             let start = Instant::now();
             let result = request
-                .answer(&mut pair.pipeline, &pair.pose, &mut pair.rotations)
+                .answer(
+                    &mut pair.pipeline,
+                    (&pair.pose, pair.frame),
+                    &mut pair.rotations,
+                    &mut pair.motion,
+                )
                 .map(Arc::new);
             send(Reply::Result {
                 key,

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::sync::mpsc::TryRecvError;
 
 use iep_geom::Sequence;
-use iep_infer::{Batch, InferError, Model};
+use iep_infer::{Batch, InferError, Model, Retarget};
 
 use super::*;
 use crate::inference::{pipeline, result_for};
@@ -69,10 +69,20 @@ impl Work {
             glb: Some((&glb, self.fps)),
         };
         let frames = self.sequence.frames();
+        // At rest the model's frames follow their anchor's correspondence, as on screen and
+        // in `iep retarget`.
+        let mapped = self.route == Route::Model && self.refine && self.controls.at_rest();
+        let anchor = if mapped {
+            pipeline.anchor_frame(frames)?
+        } else {
+            0
+        };
+        let mut motion = Retarget::new(anchor, frames[anchor].clone());
         batch.write(
             &jobs,
             |k| match self.cached.get(&k) {
                 Some(mesh) => Ok(mesh.as_ref().clone()),
+                None if mapped => motion.frame(&mut pipeline, k, &frames[k]),
                 None => result_for(&mut pipeline, &frames[k], self.route, &self.controls),
             },
             |done, _| report(Progress::Frames(done)),

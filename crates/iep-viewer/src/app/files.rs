@@ -79,7 +79,9 @@ impl ViewerApp {
         std::thread::spawn(move || {
             let dialog = rfd::FileDialog::new();
             let path = match purpose {
-                Purpose::Open(_) => dialog.add_filter("mesh", &["obj", "ply"]).pick_file(),
+                Purpose::Open(_) => dialog
+                    .add_filter("mesh", &["obj", "ply", "glb", "gltf"])
+                    .pick_file(),
                 Purpose::OpenMotion | Purpose::MotionExport => dialog.pick_folder(),
                 Purpose::Model => dialog.add_filter("TorchScript model", &["pt"]).pick_file(),
                 Purpose::ExportResult => dialog.add_filter("mesh", &["obj", "ply"]).save_file(),

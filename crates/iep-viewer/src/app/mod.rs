@@ -278,16 +278,29 @@ impl ViewerApp {
                 self.status.message = Some(why.to_string());
                 Route::Model
             });
+        // A motion is anchored at its frame posed most like b (as `iep retarget` anchors it).
+        let (anchor, pose) = match &self.motion {
+            Some(m) => {
+                let shape = &self.scene.shape.mesh;
+                let anchor = iep_geom::nearest_pose(m.sequence.frames(), shape, self.transfer.axes)
+                    .unwrap_or(0);
+                (anchor, Loaded::frame(&m.sequence, anchor).mesh)
+            }
+            None => (0, self.scene.pose.mesh.clone()),
+        };
         self.worker.send(Job::Pair {
             generation: self.transfer.requests.generation,
-            pose: self.scene.pose.mesh.clone(),
+            anchor,
+            pose,
             shape: self.scene.shape.mesh.clone(),
         });
-        if self.frame() != 0 {
+        self.transfer.codes_asked = true; // a new pair is encoded
+        if self.frame() != anchor {
             self.worker.send(Job::Frame {
                 generation: self.transfer.requests.generation,
                 frame: self.frame(),
                 pose: self.scene.pose.mesh.clone(),
+                encode: !self.maps_frames(),
             });
         }
         self.request_result();

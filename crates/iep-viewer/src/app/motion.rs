@@ -94,18 +94,31 @@ impl ViewerApp {
         self.scene.pose = Loaded::frame(&motion.sequence, frame);
         self.view.outdate(Role::Pose);
         let cached = motion.cache.get(&frame).cloned();
+        let mapped = self.maps_frames();
         self.worker.send(Job::Frame {
             generation: self.transfer.requests.generation,
             frame,
             pose: self.scene.pose.mesh.clone(),
+            encode: !mapped,
         });
-        // With the model the result waits for the frame's codes (handle_replies asks then).
+        // With the model's codes the result waits for the frame's (handle_replies asks then).
         self.transfer.codes = None;
+        self.transfer.codes_asked = !mapped;
         match cached {
             Some(mesh) => self.set_result(mesh),
-            None if self.transfer.route == Route::Geometric => self.request_result(),
+            None if self.transfer.route == Route::Geometric || mapped => self.request_result(),
             None => {}
         }
+    }
+
+    /// Whether the frames of a's motion are answered through the first frame's
+    /// correspondence ([`Request::Mapped`], as `iep retarget` does): with the model, refined,
+    /// the controls at rest.
+    pub(super) fn maps_frames(&self) -> bool {
+        self.motion.is_some()
+            && self.transfer.route == Route::Model
+            && self.transfer.refine
+            && self.transfer.controls.at_rest()
     }
 
     /// Results computed so far no longer hold (the controls, the method or b changed): the

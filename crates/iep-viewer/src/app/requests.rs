@@ -56,10 +56,12 @@ impl ViewerApp {
             Route::Geometric => Request::Geometric {
                 blend: self.transfer.controls.blend,
             },
+            Route::Model if self.maps_frames() => Request::Mapped,
             Route::Model => {
                 let (Some(codes), ModelState::Ready { metadata, .. }) =
                     (&self.transfer.codes, &self.transfer.model)
                 else {
+                    self.ask_codes();
                     return;
                 };
                 Request::model(
@@ -79,6 +81,22 @@ impl ViewerApp {
             key: self.transfer.requests.key(self.frame()),
             id: self.transfer.requests.next_id,
             request,
+        });
+    }
+
+    /// Asks the worker for the codes of the frame on screen, once, where a's motion was
+    /// played through its correspondence (its frames were not encoded) and the controls now
+    /// need them; the result is asked for when they come.
+    fn ask_codes(&mut self) {
+        if self.motion.is_none() || self.transfer.codes_asked {
+            return;
+        }
+        self.transfer.codes_asked = true;
+        self.worker.send(Job::Frame {
+            generation: self.transfer.requests.generation,
+            frame: self.frame(),
+            pose: self.scene.pose.mesh.clone(),
+            encode: true,
         });
     }
 

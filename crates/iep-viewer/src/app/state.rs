@@ -77,6 +77,9 @@ pub(super) struct TransferState {
     pub(super) axes: Axes,
     pub(super) model: ModelState,
     pub(super) codes: Option<Encoded>,
+    /// Whether the worker was asked for the codes of the pair's or frame's a (a motion played
+    /// through its correspondence asks for none).
+    pub(super) codes_asked: bool,
     pub(super) controls: Controls,
     pub(super) requests: Requests,
     pub(super) timings: Timings,
@@ -96,6 +99,7 @@ impl TransferState {
             axes,
             model,
             codes: None,
+            codes_asked: false,
             controls: Controls::reset(0),
             requests: Requests::default(),
             timings: Timings::default(),
