@@ -18,6 +18,7 @@ __all__ = [
     "DEFAULT_SEEDS",
     "GeodesicGraph",
     "MAX_SMOOTHING_ITERATIONS",
+    "MappedTransfer",
     "PathTrees",
     "REFINE_ITERATIONS",
     "REFINE_POSITION_WEIGHT",
@@ -37,6 +38,7 @@ __all__ = [
     "load_mesh",
     "load_points",
     "mass_matrix",
+    "nearest_pose",
     "patch",
     "patch_geodesics",
     "path_incidence",
@@ -128,6 +130,14 @@ def frame_rotation(
     front: str | None = None,
 ) -> _F64: ...
 def unit_factor(p: ArrayLike, reference: float) -> float: ...
+def nearest_pose(
+    frames: list[ArrayLike],
+    f: ArrayLike,
+    s: ArrayLike,
+    fs: ArrayLike,
+    up: str | None = None,
+    front: str | None = None,
+) -> int: ...
 def correspondence_transfer(
     p: ArrayLike,
     s: ArrayLike,
@@ -187,6 +197,19 @@ class Arap:
     def rotations(self, x: ArrayLike) -> _F64: ...
     def solve(self, rotations: ArrayLike, targets: ArrayLike) -> _F32: ...
     def deform(self, initial: ArrayLike, targets: ArrayLike, iterations: int = 1) -> _F32: ...
+
+@final
+class MappedTransfer:
+    def __new__(
+        cls,
+        a: ArrayLike,
+        fa: ArrayLike,
+        s: ArrayLike,
+        fs: ArrayLike,
+        x: ArrayLike,
+        position_weight: float = 1e-3,
+    ) -> MappedTransfer: ...
+    def transfer(self, frame: ArrayLike) -> _F32: ...
 
 @final
 class Registration:

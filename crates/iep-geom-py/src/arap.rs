@@ -201,3 +201,56 @@ impl PyArap {
         Ok(vec3_array(py, &x))
     }
 }
+
+/// MappedTransfer(A, FA, S, FS, X, position_weight=1e-3): the deformations of the pose source
+/// (A, FA: its rest pose, a motion's first frame) carried to the shape source (S, FS), which
+/// has other faces, given X (float[n, 3]), the shape source's vertices in A's pose (a
+/// registered result, on A's surface): each vertex of S mapped to A's surface, then for a
+/// frame of A its own local rotations blended at the mapped points, composed with S's
+/// rotations into X, and solved on S's edges, each vertex pulled to its mapped point with
+/// `position_weight` (relative to the stiffness's mean diagonal). Both systems are factored
+/// once; `transfer(frame)` answers each frame (float[m, 3], A's vertex order).
+#[pyclass(name = "MappedTransfer", frozen)]
+pub(crate) struct PyMappedTransfer {
+    transfer: iep_geom::MappedTransfer,
+}
+
+#[pymethods]
+impl PyMappedTransfer {
+    #[new]
+    #[pyo3(signature = (a, fa, s, fs, x, position_weight = 1e-3))]
+    fn new(
+        py: Python<'_>,
+        a: Positions<'_>,
+        fa: Faces<'_>,
+        s: Positions<'_>,
+        fs: Faces<'_>,
+        x: Positions<'_>,
+        position_weight: f64,
+    ) -> PyResult<Self> {
+        let (pose, shape) = (mesh(&a, &fa)?, mesh(&s, &fs)?);
+        let posed = positions(&x, "X")?;
+        let options = TransferOptions {
+            iterations: 1,
+            position_weight,
+        };
+        let transfer = py
+            .detach(|| iep_geom::MappedTransfer::new(&pose, &shape, &posed, options))
+            .map_err(to_py_err)?;
+        Ok(Self { transfer })
+    }
+
+    /// transfer(frame) -> float32[n, 3]: the shape source in the pose of `frame` (the pose
+    /// source's vertices in another pose).
+    fn transfer<'py>(
+        &self,
+        py: Python<'py>,
+        frame: Positions<'py>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let frame = positions(&frame, "frame")?;
+        let result = py
+            .detach(|| self.transfer.transfer(&frame))
+            .map_err(to_py_err)?;
+        Ok(vec3_array(py, result.positions()))
+    }
+}

@@ -22,11 +22,7 @@ pub(crate) fn frame_rotation<'py>(
     up: Option<&str>,
     front: Option<&str>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let axis = |a: Option<&str>| a.map(str::parse::<Axis>).transpose().map_err(to_py_err);
-    let axes = Axes {
-        up: axis(up)?,
-        front: axis(front)?,
-    };
+    let axes = axes(up, front)?;
     let frame = match f {
         Some(f) => axes.frame_of(&mesh(&p, &f)?),
         None => axes.frame_of_points(),
@@ -34,6 +30,41 @@ pub(crate) fn frame_rotation<'py>(
     .map_err(to_py_err)?;
     let r = frame.rotation().transpose().to_cols_array_2d();
     Ok(Array2::from_shape_fn((3, 3), |(i, j)| r[i][j]).to_pyarray(py))
+}
+
+/// The axes `up` and `front` ("+x" … "-z") name, where given.
+fn axes(up: Option<&str>, front: Option<&str>) -> PyResult<Axes> {
+    let axis = |a: Option<&str>| a.map(str::parse::<Axis>).transpose().map_err(to_py_err);
+    Ok(Axes {
+        up: axis(up)?,
+        front: axis(front)?,
+    })
+}
+
+/// nearest_pose(frames, F, S, FS, up=None, front=None) -> int: the index of the frame of a
+/// motion (`frames`: a list of float[n, 3], one topology, faces F) posed most like the mesh
+/// (S, FS), as `iep retarget` anchors a motion: every mesh turned into the canonical frame
+/// (`up`, `front` where given, detected where not; the motion's from its first frame), each
+/// frame matched at S's area, both centred, compared by their mean two-way nearest distance.
+#[pyfunction]
+#[pyo3(signature = (frames, f, s, fs, up = None, front = None))]
+pub(crate) fn nearest_pose(
+    py: Python<'_>,
+    frames: Vec<Positions<'_>>,
+    f: Faces<'_>,
+    s: Positions<'_>,
+    fs: Faces<'_>,
+    up: Option<&str>,
+    front: Option<&str>,
+) -> PyResult<usize> {
+    let axes = axes(up, front)?;
+    let shape = mesh(&s, &fs)?;
+    let meshes = frames
+        .iter()
+        .map(|p| mesh(p, &f))
+        .collect::<PyResult<Vec<_>>>()?;
+    py.detach(|| iep_geom::nearest_pose(&meshes, &shape, axes))
+        .map_err(to_py_err)
 }
 
 /// unit_factor(P, reference) -> float: the power of ten by which the points P (in the

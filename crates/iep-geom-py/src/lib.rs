@@ -45,11 +45,13 @@ fn iep_geom_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<geodesic::PyGeodesicGraph>()?;
     m.add_class::<trees::PyPathTrees>()?;
     m.add_class::<arap::PyArap>()?;
+    m.add_class::<arap::PyMappedTransfer>()?;
     m.add_class::<register::PyRegistration>()?;
     m.add_function(wrap_pyfunction!(arap::correspondence_transfer, m)?)?;
     m.add_function(wrap_pyfunction!(arap::route, m)?)?;
     m.add_function(wrap_pyfunction!(frame::frame_rotation, m)?)?;
     m.add_function(wrap_pyfunction!(frame::unit_factor, m)?)?;
+    m.add_function(wrap_pyfunction!(frame::nearest_pose, m)?)?;
     m.add_function(wrap_pyfunction!(functions::edge_length_error, m)?)?;
     m.add_function(wrap_pyfunction!(functions::surface_area, m)?)?;
     m.add_function(wrap_pyfunction!(functions::area_scale, m)?)?;

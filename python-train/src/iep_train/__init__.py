@@ -3,7 +3,8 @@
 All geometry (meshes, Laplacians, ranking, patch geodesics, metrics) comes from the Rust
 library iep-geom through its Python binding ``iep_geom``; nothing here re-implements it.
 ``iep_train.transfer(pose, shape, method=..., model=...)`` is the pose transfer ``iep
-transfer`` runs (:mod:`iep_train.pipeline`).
+transfer`` runs, ``iep_train.retarget(frames, shape, ...)`` the motion retargeting ``iep
+retarget`` runs (:mod:`iep_train.pipeline`).
 """
 
 from __future__ import annotations
@@ -14,10 +15,10 @@ __version__ = "0.1.0"
 
 
 def __getattr__(name: str) -> Any:
-    """``iep_train.transfer``: :func:`iep_train.pipeline.transfer`, imported (with torch) only
-    when asked for."""
-    if name == "transfer":
-        from iep_train.pipeline import transfer
+    """``iep_train.transfer`` and ``iep_train.retarget``: :func:`iep_train.pipeline.transfer`
+    and :func:`iep_train.pipeline.retarget`, imported (with torch) only when asked for."""
+    if name in ("transfer", "retarget"):
+        from iep_train import pipeline
 
-        return transfer
+        return getattr(pipeline, name)
     raise AttributeError(f"module 'iep_train' has no attribute {name!r}")

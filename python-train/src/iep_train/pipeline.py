@@ -8,10 +8,16 @@ named. ``iep_train.transfer`` is :func:`transfer`.
     import iep_train
     v, f = iep_train.transfer("a.obj", "b.obj")                         # auto
     v, f = iep_train.transfer(points, (shape_v, shape_f), model="model.pt")
+    frames, f = iep_train.retarget([a0, a1, a2], "b.obj")               # a motion
+
+:func:`retarget` puts a motion on a body as ``iep retarget`` does: its first frame by
+:func:`transfer`, the others through the correspondence that frame's result gives, at the
+geometric transfer's speed (``iep_geom.MappedTransfer``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from os import PathLike
 from pathlib import Path
 
@@ -21,6 +27,7 @@ import numpy as np
 from iep_train.answers import load_model
 from iep_train.answers import refine as refine_onto
 from iep_train.answers import register as register_onto
+from iep_train.data import bounding_box_centre
 
 #: A mesh: float32 vertices [n, 3] and int64 faces [m, 3].
 Mesh = tuple[np.ndarray, np.ndarray]
@@ -122,6 +129,61 @@ def transfer(
         fitted = register_onto(shape_placement.to_model(result), pose_placed, fp, shape_placed, fs)
         result = shape_placement.from_model(fitted)
     return result, fs
+
+
+#: The position weight of a motion's mapped frames (iep-infer's ``MAPPED_POSITION_WEIGHT``).
+MAPPED_POSITION_WEIGHT = 1e-3
+
+
+def retarget(
+    frames: Sequence[ShapeSource],
+    shape: ShapeSource,
+    *,
+    method: str = "auto",
+    model: str | PathLike | None = None,
+    per_frame: bool = False,
+    up: str | None = None,
+    front: str | None = None,
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """A motion's ``frames`` (meshes of one topology: files or (vertices, faces) pairs) on the
+    shape source, as ``iep retarget`` puts them (``--method``, ``--model``, ``--per-frame``,
+    ``--up``, ``--front``): where the model runs, the frame posed most like the shape source
+    (``iep_geom.nearest_pose``, the anchor) by :func:`transfer`, and every other frame's
+    deformation from it carried through its result's correspondence
+    (``iep_geom.MappedTransfer``, every frame placed as the anchor was); each frame by
+    :func:`transfer` where the faces are shared or with ``per_frame``. Returns each frame's
+    vertices and the shape source's faces."""
+    options = {"method": method, "model": model, "up": up, "front": front}
+    meshes = [read_shape(frame) for frame in frames]
+    if not meshes:
+        raise ValueError("a motion needs a frame at least")
+    (a, fa), (s, fs) = meshes[0], read_shape(shape)
+    if any(f.shape != fa.shape or not np.array_equal(f, fa) for _, f in meshes):
+        raise ValueError("every frame of a motion must have the first frame's faces")
+    if per_frame or iep_geom.route(method, a, fa, s, fs) == "geometric":
+        return [transfer(frame, (s, fs), **options)[0] for frame in meshes], fs
+    anchor = iep_geom.nearest_pose([v for v, _ in meshes], fa, s, fs, up, front)
+    anchored, _ = transfer(meshes[anchor], (s, fs), **options)
+    _, metadata = load_model(Path(model) if model is not None else bundled_model())
+    reference = metadata["normalisation"]["scale"]
+    rest = meshes[anchor][0]
+    pose_placement = _Placement(rest, fa, up, front, reference)
+    shape_placement = _Placement(s, fs, up, front, reference)
+    placed = pose_placement.to_model(rest)
+    shape_placed = shape_placement.to_model(s)
+    scale = np.float32(iep_geom.area_scale(placed, fa, iep_geom.surface_area(shape_placed, fs)))
+    centre = bounding_box_centre(placed)[0]
+    at = bounding_box_centre(shape_placement.to_model(anchored))[0]
+
+    def matched(v: np.ndarray) -> np.ndarray:
+        """A frame placed where the anchor's surface was matched."""
+        return shape_placement.from_model((pose_placement.to_model(v) - centre) * scale + at)
+
+    mapped = iep_geom.MappedTransfer(matched(rest), fa, s, fs, anchored, MAPPED_POSITION_WEIGHT)
+    results = [
+        anchored if k == anchor else mapped.transfer(matched(v)) for k, (v, _) in enumerate(meshes)
+    ]
+    return results, fs
 
 
 class _Placement:
