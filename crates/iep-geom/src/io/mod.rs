@@ -207,7 +207,7 @@ mod tests {
     fn unknown_extension_is_an_error_naming_the_file() {
         let err = load_mesh("body.stl").unwrap_err().to_string();
         assert!(
-            err.contains("body.stl") && err.contains(".obj or .ply"),
+            err.contains("body.stl") && err.contains(".obj, .ply, .glb or .gltf"),
             "{err}"
         );
     }
