@@ -395,6 +395,59 @@ fn the_frame_slider_shows_a_frame_and_cached_frames_come_back_at_once() {
     );
 }
 
+/// A motion on b with its vertices reversed (no faces shared, so the model's route) plays
+/// through its anchor's correspondence as `iep retarget` puts it: each frame shown is the one
+/// `iep_infer::Retarget` gives, anchored where `Pipeline::anchor_frame` anchors it.
+#[test]
+fn a_motion_on_a_body_of_other_faces_plays_as_iep_retarget_puts_it() {
+    let (dir, frames) = motion_folder(3);
+    let b = iep_geom::load_mesh(asset("b.obj")).unwrap();
+    let n = b.vertex_count() as u32;
+    let reversed = Mesh::new(
+        b.positions().iter().rev().copied().collect(),
+        b.faces().iter().map(|f| f.map(|v| n - 1 - v)).collect(),
+    )
+    .unwrap();
+    std::fs::create_dir(dir.path().join("reversed")).unwrap();
+    let shape = dir.path().join("reversed").join("b.obj");
+    iep_geom::save_mesh(&shape, &reversed).unwrap();
+    let mut h = viewer(&asset("a.obj"), &shape, Some(model()));
+    wait_for(&mut h, "model", |app| app.model_path().is_some());
+    settle(&mut h);
+    let at = inside_view(&h, Role::Pose);
+    drop_file(&mut h, dir.path(), at);
+    assert_eq!(h.state().method(), Route::Model);
+    settle(&mut h);
+    drag_slider(&mut h, "frame", 0.0, 0.5);
+    let frame = h.state().motion().unwrap().frame;
+    settle(&mut h);
+    wait_for(&mut h, "the frame's result", |app| {
+        app.motion().unwrap().cached >= 2
+    });
+    let settings = iep_infer::Settings {
+        model: iep_infer::ModelSource::File(model()),
+        device: Device::Cpu,
+        ..iep_infer::Settings::default()
+    };
+    let mut pipeline = iep_infer::Pipeline::new(reversed, settings);
+    let anchor = pipeline.anchor_frame(&frames).unwrap();
+    let expected = iep_infer::Retarget::new(anchor, frames[anchor].clone())
+        .frame(&mut pipeline, frame, &frames[frame])
+        .unwrap();
+    let shown = h.state().scene().result.clone().unwrap();
+    let mean = shown
+        .positions()
+        .iter()
+        .zip(expected.positions())
+        .map(|(p, q)| p.distance(*q))
+        .sum::<f32>()
+        / expected.vertex_count() as f32;
+    assert!(
+        mean < 1e-3 && max_distance(&shown, &expected) < 3e-2,
+        "{mean}"
+    );
+}
+
 #[test]
 fn clicking_a_view_picks_a_vertex_and_shows_its_index_and_value() {
     let mut h = viewer(&asset("a.obj"), &asset("b.obj"), None);

@@ -111,12 +111,13 @@ impl ViewerApp {
         }
     }
 
-    /// Whether the frames of a's motion are answered through the first frame's
-    /// correspondence ([`Request::Mapped`], as `iep retarget` does): with the model, refined,
-    /// the controls at rest.
+    /// Whether the frames of a's motion are answered through its anchor's correspondence
+    /// ([`Request::Mapped`], as `iep retarget` does): with the model loaded, refined, the
+    /// controls at rest.
     pub(super) fn maps_frames(&self) -> bool {
         self.motion.is_some()
             && self.transfer.route == Route::Model
+            && matches!(self.transfer.model, ModelState::Ready { .. })
             && self.transfer.refine
             && self.transfer.controls.at_rest()
     }
