@@ -634,3 +634,29 @@ def test_python_transfer_is_the_pipeline_iep_transfer_runs(
     with pytest.raises(ValueError, match="the geometric method needs a pose source") as refused:
         iep_train.transfer(a, small_shape, method="geometric")
     assert str(refused.value) in run.stderr
+
+
+def test_python_retarget_is_what_iep_retarget_puts_on_a_body_of_other_faces(
+    small_shape: Path, tmp_path: Path
+) -> None:
+    """``iep_train.retarget`` and ``iep retarget`` put a motion on a shape source of other faces
+    the same way (the anchor through the whole path, the others through its correspondence):
+    within a millimetre on average and 3 cm at most, as for a registered pair (above); and
+    ``per_frame`` is the whole path on each frame."""
+    import iep_train
+    from iep_train.data.synth import write_motion
+
+    motion = tmp_path / "motion"
+    frames = write_motion(motion, "kicks", 4)
+    out = tmp_path / "out"
+    run = iep("retarget", "--motion", str(motion), "--shape", str(small_shape), "--out", str(out))
+    assert run.returncode == 0, run.stderr
+    got, faces = iep_train.retarget(frames, small_shape)
+    assert len(got) == len(frames)
+    for k, v in enumerate(got):
+        cli, cli_faces = iep_geom.load_mesh(out / f"{k:03}.obj")
+        np.testing.assert_array_equal(faces, cli_faces)
+        apart = np.linalg.norm(v - cli, axis=1)
+        assert apart.mean() < 1e-3 and apart.max() < 3e-2, (k, apart.mean(), apart.max())
+    whole, _ = iep_train.retarget(frames[:2], small_shape, per_frame=True)
+    np.testing.assert_allclose(whole[1], iep_train.transfer(frames[1], small_shape)[0], atol=0)

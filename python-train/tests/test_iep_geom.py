@@ -581,3 +581,22 @@ print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / 50)
     # are faulted in anew every call; kept, the freed ones are reused.
     assert faults["default"] > 50, faults
     assert faults["keep"] < 5, faults
+
+
+def test_mapped_transfer_carries_a_rigid_turn_to_a_body_of_other_faces(body) -> None:
+    """The body (the pose source) and the same body with its vertices reversed (the shape
+    source, other faces, posed as the body is): a turn and a move of the body's frame turn and
+    move the shape source; and of three frames, the body as it is is the nearest pose."""
+    v, f = body
+    n = len(v)
+    s, fs = v[::-1].copy(), (n - 1 - f)[:, ::-1].copy()
+    mapped = iep_geom.MappedTransfer(v, f, s, fs, s)
+    c, sn = np.cos(0.4), np.sin(0.4)
+    turn = np.array([[c, -sn, 0], [sn, c, 0], [0, 0, 1]], dtype=np.float32)
+    frame = v @ turn.T + np.float32([0.5, 0, 0.2])
+    got = mapped.transfer(frame)
+    np.testing.assert_allclose(got, s @ turn.T + np.float32([0.5, 0, 0.2]), atol=2e-3)
+    with pytest.raises(ValueError, match="vertices"):
+        mapped.transfer(v[:10])
+    bent = [v + np.float32([0.05, 0, 0]) * (v[:, 2:3] - v[:, 2].min()) ** 2 * k for k in (2, 0, 1)]
+    assert iep_geom.nearest_pose(bent, f, s, fs) == 1

@@ -4,6 +4,7 @@ file named in its error."""
 from pathlib import Path
 
 import pytest
+
 from iep_train.data import shared
 
 
