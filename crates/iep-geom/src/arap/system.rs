@@ -94,7 +94,9 @@ pub(super) fn check_every_component_is_held(
     }
 }
 
-/// Factors `K + C` over the unknowns (free vertices): `K_ii = Σ_j w_ij`, `K_ij = −w_ij`.
+/// Factors `K + C` over the unknowns (free vertices): `K_ii = Σ_j w_ij`, `K_ij = −w_ij`. The
+/// lower triangle alone is built, column by column, straight into compressed columns (what the
+/// Cholesky reads), from the edges.
 pub(super) fn factor_system(
     rest: &Mesh,
     weights: &[f64],
@@ -108,27 +110,36 @@ pub(super) fn factor_system(
             "every vertex is a hard constraint: nothing is left to solve".into(),
         ));
     }
-    let mut triplets = sprs::TriMat::new((unknowns, unknowns));
-    for (v, row) in unknown.iter().enumerate() {
-        if let Some(row) = row {
-            triplets.add_triplet(*row as usize, *row as usize, diagonal[v] + soft[v]);
-        }
-    }
+    // Each column's entries below the diagonal: (row, value).
+    let mut below: Vec<Vec<(usize, f64)>> = vec![Vec::new(); unknowns];
     for (&[a, b], &w) in rest.topology().edges().iter().zip(weights) {
         if let (Some(i), Some(j), true) = (unknown[a as usize], unknown[b as usize], w > 0.0) {
-            triplets.add_triplet(i as usize, j as usize, -w);
-            triplets.add_triplet(j as usize, i as usize, -w);
+            let (row, column) = (i.max(j) as usize, i.min(j) as usize);
+            below[column].push((row, -w));
         }
     }
-    let csc: sprs::CsMat<f64> = triplets.to_csc();
-    let symbolic = SymbolicSparseColMat::new_checked(
-        unknowns,
-        unknowns,
-        csc.indptr().raw_storage().to_vec(),
-        None,
-        csc.indices().to_vec(),
-    );
-    SparseColMat::new(symbolic, csc.data().to_vec())
+    let mut diagonal_of = vec![0.0; unknowns];
+    for (v, row) in unknown.iter().enumerate() {
+        if let Some(row) = row {
+            diagonal_of[*row as usize] = diagonal[v] + soft[v];
+        }
+    }
+    let mut starts = Vec::with_capacity(unknowns + 1);
+    let mut rows = Vec::new();
+    let mut values = Vec::new();
+    for (column, mut entries) in below.into_iter().enumerate() {
+        starts.push(rows.len());
+        rows.push(column);
+        values.push(diagonal_of[column]);
+        entries.sort_unstable_by_key(|&(row, _)| row);
+        for (row, value) in entries {
+            rows.push(row);
+            values.push(value);
+        }
+    }
+    starts.push(rows.len());
+    let symbolic = SymbolicSparseColMat::new_checked(unknowns, unknowns, starts, None, rows);
+    SparseColMat::new(symbolic, values)
         .sp_cholesky(faer::Side::Lower)
         .map_err(|e| {
             GeomError::NotPositiveDefinite(format!(
