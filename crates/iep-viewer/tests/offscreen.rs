@@ -7,7 +7,10 @@ mod common;
 use std::process::Command;
 use std::sync::Arc;
 
-use common::{assert_lit_mesh, asset, changed_fraction, coverage, model, view};
+use common::{
+    assert_lit_mesh, assert_registered_alike, asset, changed_fraction, coverage, furthest, model,
+    view,
+};
 use iep_geom::{Axes, Mesh};
 use iep_infer::{Device, Method, Model, ModelSource, Pipeline, PoseSource, Route, Settings};
 use iep_viewer::camera::OrbitCamera;
@@ -182,28 +185,7 @@ fn the_models_result_at_rest_is_the_command_lines_and_moving_a_control_leaves_th
     let cli = Pipeline::new(b.clone(), settings)
         .transfer(&PoseSource::from(a.clone()))
         .unwrap();
-    let furthest = |x: &Mesh, y: &Mesh| {
-        x.positions()
-            .iter()
-            .zip(y.positions())
-            .map(|(p, q)| p.distance(*q))
-            .fold(0.0f32, f32::max)
-    };
-    // The fit carries a float's rounding on (MODEL_CONTRACT.md), and the registration's
-    // closest-point matches are discontinuous: a vertex whose nearest face flips moves by up
-    // to a centimetre or so while the body stays put.
-    let off_cli = furthest(&at_rest, &cli);
-    let mean = at_rest
-        .positions()
-        .iter()
-        .zip(cli.positions())
-        .map(|(p, q)| p.distance(*q))
-        .sum::<f32>()
-        / at_rest.vertex_count() as f32;
-    assert!(
-        mean < 1e-3 && off_cli < 3e-2,
-        "{mean} m on average, {off_cli} m at most from the command line's"
-    );
+    assert_registered_alike(&at_rest, &cli, "the command line's");
     // Not the network's code decoded and refined, which is what the viewer showed before.
     let codes = viewer.codes(a).unwrap();
     let unfitted = viewer.decode(&codes.pose).unwrap();

@@ -8,7 +8,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use common::{asset, changed_fraction, model, view, views_box};
+use common::{assert_registered_alike, asset, changed_fraction, model, view, views_box};
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -435,17 +435,7 @@ fn a_motion_on_a_body_of_other_faces_plays_as_iep_retarget_puts_it() {
         .frame(&mut pipeline, frame, &frames[frame])
         .unwrap();
     let shown = h.state().scene().result.clone().unwrap();
-    let mean = shown
-        .positions()
-        .iter()
-        .zip(expected.positions())
-        .map(|(p, q)| p.distance(*q))
-        .sum::<f32>()
-        / expected.vertex_count() as f32;
-    assert!(
-        mean < 1e-3 && max_distance(&shown, &expected) < 3e-2,
-        "{mean}"
-    );
+    assert_registered_alike(&shown, &expected, "iep_infer::Retarget's frame");
 }
 
 #[test]

@@ -1,8 +1,9 @@
-//! Shared by the viewer's tests: the fixture model and pixel checks.
+//! Shared by the viewer's tests: the fixture model, pixel checks and mesh distances.
 #![allow(dead_code)] // each test file uses its own part
 
 use std::path::{Path, PathBuf};
 
+use iep_geom::Mesh;
 use image::RgbaImage;
 
 pub const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
@@ -106,4 +107,33 @@ pub fn view(views: &RgbaImage, index: u32) -> RgbaImage {
 fn near_rgb(image: &RgbaImage, x: u32, y: u32, colour: [u8; 3]) -> bool {
     let p = image.get_pixel(x, y).0;
     near([p[0], p[1], p[2]], colour, 3)
+}
+
+/// The largest vertex distance between two meshes of one topology.
+pub fn furthest(a: &Mesh, b: &Mesh) -> f32 {
+    a.positions()
+        .iter()
+        .zip(b.positions())
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f32::max)
+}
+
+/// Asserts that two results of the default path (fitted and registered) for the same inputs
+/// agree as iep-infer's tests hold them to: the fit carries a float's rounding on
+/// (MODEL_CONTRACT.md), and the registration's closest-point matches are discontinuous, so a
+/// vertex whose nearest face flips moves by up to a centimetre or so while the body stays
+/// put: within a millimetre on average and 3 cm at every vertex.
+pub fn assert_registered_alike(a: &Mesh, b: &Mesh, what: &str) {
+    let mean = a
+        .positions()
+        .iter()
+        .zip(b.positions())
+        .map(|(p, q)| p.distance(*q))
+        .sum::<f32>()
+        / a.vertex_count() as f32;
+    let max = furthest(a, b);
+    assert!(
+        mean < 1e-3 && max < 3e-2,
+        "{mean} m on average, {max} m at most from {what}"
+    );
 }
