@@ -283,11 +283,13 @@ pub(crate) fn surface_area(v: Positions<'_>, f: Faces<'_>) -> PyResult<f64> {
 #[pyfunction]
 #[pyo3(signature = (p, fp, area))]
 pub(crate) fn area_scale(p: Positions<'_>, fp: Option<Faces<'_>>, area: f64) -> PyResult<f64> {
-    let surface = match fp {
-        Some(fp) => iep_geom::Surface::of_mesh(&mesh(&p, &fp)?),
-        None => iep_geom::Surface::of_points(&positions(&p, "P")?),
-    };
-    Ok(surface.scale_to(area))
+    Ok(match fp {
+        Some(fp) => iep_geom::surface::area_scale(mesh(&p, &fp)?.area(), area),
+        None => {
+            positions(&p, "P")?; // checked, though a point set has no area to match
+            1.0
+        }
+    })
 }
 
 /// edge_length_error(A, B, F) -> float: the mean over edges of |ℓ_A − ℓ_B| / ℓ_B (B is the

@@ -6,7 +6,7 @@ use glam::Vec3;
 use crate::error::{GeomError, Result};
 use crate::frame::Axes;
 use crate::mesh::{Mesh, bounding_box_center};
-use crate::surface::Surface;
+use crate::surface::{Surface, area_scale};
 
 /// Up to how many frames, evenly spaced, and how many vertices of each, [`nearest_pose`]
 /// compares with the body.
@@ -16,7 +16,7 @@ const POINTS: usize = 1000;
 /// The index of the frame of `frames` (one motion: one topology, one frame and unit) whose
 /// pose is nearest `shape`'s own: the frames (their frame read from the first) and the shape
 /// turned into the canonical frame by `axes` ([`Axes::frame_of`]), each frame matched at the
-/// shape's area ([`Surface::scale_to`]), both centred on their bounding boxes, and compared by
+/// shape's area ([`area_scale`]), both centred on their bounding boxes, and compared by
 /// the mean two-way nearest distance of up to a thousand of their vertices; up to 32 frames,
 /// evenly spaced, are compared. Errors: no frame, or a frame that cannot be read.
 ///
@@ -46,7 +46,7 @@ pub fn nearest_pose(frames: &[Mesh], shape: &Mesh, axes: Axes) -> Result<usize> 
     let step = frames.len().div_ceil(CANDIDATES).max(1);
     let mut best = (0, f32::INFINITY);
     for k in (0..frames.len()).step_by(step) {
-        let scale = Surface::of_mesh(&frames[k]).scale_to(shape.area()) as f32;
+        let scale = area_scale(frames[k].area(), shape.area()) as f32;
         let points = sample(&own.to_canonical(frames[k].positions()), scale);
         let distance = mean_nearest(&points, &target_tree)
             + mean_nearest(&target, &Surface::of_points(&points));

@@ -149,10 +149,7 @@ impl Surface {
     /// assert_eq!(Surface::of_points(sphere.positions()).scale_to(4.0 * area), 1.0);
     /// ```
     pub fn scale_to(&self, area: f64) -> f64 {
-        match self.area {
-            Some(own) if own > 0.0 && area > 0.0 => (area / own).sqrt(),
-            _ => 1.0,
-        }
+        self.area.map_or(1.0, |own| area_scale(own, area))
     }
 
     /// The point of the surface nearest to `p`; with `facing = Some((n, min_cos))`, the
@@ -185,6 +182,22 @@ impl Surface {
                 face: Some(t.face),
             }
         })
+    }
+}
+
+/// The factor that brings a surface of area `own` to `area` about any centre: `√(area / own)`,
+/// and 1 where either area is not positive ([`Surface::scale_to`]'s rule, for a mesh whose
+/// area is known without building its surface).
+///
+/// ```
+/// assert_eq!(iep_geom::surface::area_scale(2.0, 8.0), 2.0);
+/// assert_eq!(iep_geom::surface::area_scale(0.0, 8.0), 1.0);
+/// ```
+pub fn area_scale(own: f64, area: f64) -> f64 {
+    if own > 0.0 && area > 0.0 {
+        (area / own).sqrt()
+    } else {
+        1.0
     }
 }
 

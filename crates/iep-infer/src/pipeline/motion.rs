@@ -17,7 +17,8 @@
 //! (the registration has least to move), and every other frame inherits its correspondence.
 
 use iep_geom::glam::Vec3;
-use iep_geom::{MappedTransfer, Mesh, Route, Surface, TransferOptions, bounding_box_center};
+use iep_geom::surface::area_scale;
+use iep_geom::{MappedTransfer, Mesh, Route, TransferOptions, bounding_box_center};
 
 use super::{Pipeline, Placement};
 use crate::error::{InferError, Result};
@@ -187,7 +188,7 @@ impl Pipeline {
         let placed = anchor.with_positions(pose.to_model(anchor.positions()))?;
         let matching = Matching {
             pose,
-            scale: Surface::of_mesh(&placed).scale_to(placed_shape.area()) as f32,
+            scale: area_scale(placed.area(), placed_shape.area()) as f32,
             centre: bounding_box_center(placed.positions()),
             at: bounding_box_center(&shape.to_model(result.positions())),
             shape,
