@@ -8,7 +8,7 @@ use crate::frame::Axes;
 use crate::mesh::{Mesh, bounding_box_center};
 use crate::surface::{Surface, area_scale};
 
-/// Up to how many frames, evenly spaced, and how many vertices of each, [`nearest_pose`]
+/// Up to how many frames, evenly spaced, and how many vertices of each, [`nearest_pose()`]
 /// compares with the body.
 const CANDIDATES: usize = 32;
 const POINTS: usize = 1000;

@@ -45,7 +45,7 @@ pub struct Settings {
     pub device: Device,
     /// The inputs' up and front where known; the model reads both inputs turned into its
     /// canonical frame (detected where not given, [`Axes`]) and scaled into its units (a power
-    /// of ten, [`unit_factor`]), and the result is put back into the shape source's.
+    /// of ten, [`iep_geom::unit_factor`]), and the result is put back into the shape source's.
     pub axes: Axes,
 }
 

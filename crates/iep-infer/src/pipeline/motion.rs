@@ -13,7 +13,7 @@
 //! one unit, one size for the whole motion).
 //!
 //! The anchor is the frame whose pose is nearest the shape source's own
-//! ([`iep_geom::nearest_pose`], [`Pipeline::anchor_frame`]): the whole path is surest there
+//! ([`iep_geom::nearest_pose()`], [`Pipeline::anchor_frame`]): the whole path is surest there
 //! (the registration has least to move), and every other frame inherits its correspondence.
 
 use iep_geom::glam::Vec3;
@@ -120,7 +120,7 @@ impl Retarget {
 
 impl Pipeline {
     /// The frame of `frames` (one motion) to anchor it at: the one whose pose is nearest the
-    /// shape source's ([`iep_geom::nearest_pose`], frames read by the settings' axes).
+    /// shape source's ([`iep_geom::nearest_pose()`], frames read by the settings' axes).
     pub fn anchor_frame(&self, frames: &[Mesh]) -> Result<usize> {
         iep_geom::nearest_pose(frames, &self.shape, self.settings.axes).map_err(InferError::Geom)
     }

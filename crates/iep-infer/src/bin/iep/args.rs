@@ -145,8 +145,8 @@ pub(crate) enum Command {
         #[command(flatten)]
         how: HowArgs,
         /// The motion: a folder of meshes in name order, FILE.hdf5:KEY (a DFAUST entry, e.g.
-        /// registrations_m.hdf5:50002_running_on_spot), or FILE.glb[:CLIP] (a glTF animation,
-        /// the first where none is named).
+        /// registrations_m.hdf5:50002_running_on_spot), or FILE.glb, FILE.glb:CLIP (a glTF
+        /// animation, the first where none is named).
         #[arg(long)]
         motion: String,
         /// The shape source.

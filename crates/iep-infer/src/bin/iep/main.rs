@@ -11,7 +11,7 @@
 //!
 //! Meshes are OBJ or PLY by extension (a glTF scene, `.glb`, is read at rest); every output is
 //! written atomically. Every command puts
-//! poses on bodies through iep-infer's [`Pipeline`]: the default method, `auto`, uses the
+//! poses on bodies through iep-infer's [`iep_infer::Pipeline`]: the default method, `auto`, uses the
 //! geometric transfer through vertex correspondence (iep-geom's ARAP, no model needed) where
 //! pose and shape source share their faces, and the model where they do not, its result
 //! refined onto the shape source. A pose source may be a point set (a PLY without faces, an
