@@ -117,8 +117,9 @@ pub enum Request {
         blend: f32,
     },
     /// The model's refined result for a motion's frame at rest, as `iep retarget` gives it:
-    /// the first frame through the whole path, any other through the correspondence the first
-    /// frame's result gives ([`Retarget`]), at the geometric transfer's speed.
+    /// the anchor (the frame posed most like b) through the whole path, any other through the
+    /// correspondence the anchor's result gives ([`Retarget`]), at the geometric transfer's
+    /// speed.
     Mapped,
 }
 
@@ -160,8 +161,8 @@ impl Request {
         }
     }
 
-    /// The result for a, frame `frame` of `motion` (a motion of one frame, a, without one): b re-posed through `pipeline`; `rotations` caches a's rotations for the geometric
-    /// method.
+    /// The result for a, frame `frame` of `motion` (for a pair, a motion of one frame: a): b
+    /// re-posed through `pipeline`; `rotations` caches a's rotations for the geometric method.
     fn answer(
         &self,
         pipeline: &mut Pipeline,
