@@ -120,8 +120,19 @@ impl Retarget {
 
 impl Pipeline {
     /// The frame of `frames` (one motion) to anchor it at: the one whose pose is nearest the
-    /// shape source's ([`iep_geom::nearest_pose()`], frames read by the settings' axes).
+    /// shape source's ([`iep_geom::nearest_pose()`], frames read by the settings' axes) where
+    /// the model's route runs; the first where the faces are shared (every frame is then the
+    /// geometric transfer, and no frame needs comparing).
     pub fn anchor_frame(&self, frames: &[Mesh]) -> Result<usize> {
+        let Some(first) = frames.first() else {
+            return Err(InferError::Geom(iep_geom::GeomError::InvalidArgument(
+                "a motion needs a frame at least".into(),
+            )));
+        };
+        let route = self.settings.method.route(Some(first), &self.shape);
+        if route.map_err(InferError::Geom)? == Route::Geometric {
+            return Ok(0);
+        }
         iep_geom::nearest_pose(frames, &self.shape, self.settings.axes).map_err(InferError::Geom)
     }
 

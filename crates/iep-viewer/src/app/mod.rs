@@ -278,14 +278,16 @@ impl ViewerApp {
                 self.status.message = Some(why.to_string());
                 Route::Model
             });
-        // A motion is anchored at its frame posed most like b (as `iep retarget` anchors it).
+        // A motion on the model's route is anchored at its frame posed most like b (as `iep
+        // retarget` anchors it); on the geometric route every frame is answered alike.
         let (anchor, pose) = match &self.motion {
-            Some(m) => {
+            Some(m) if self.transfer.route == Route::Model => {
                 let shape = &self.scene.shape.mesh;
                 let anchor = iep_geom::nearest_pose(m.sequence.frames(), shape, self.transfer.axes)
                     .unwrap_or(0);
                 (anchor, Loaded::frame(&m.sequence, anchor).mesh)
             }
+            Some(m) => (0, Loaded::frame(&m.sequence, 0).mesh),
             None => (0, self.scene.pose.mesh.clone()),
         };
         self.worker.send(Job::Pair {
