@@ -5,7 +5,11 @@ On the bundled 6,890-vertex bodies (the pose of ``assets/a.obj`` onto the body o
 ``OMP_NUM_THREADS`` / ``RAYON_NUM_THREADS`` to measure more):
 
 - iep_geom: ``correspondence_transfer`` (the shape source's factorisation included) and the
-  same steps through ``Arap`` with the factorisation reused;
+  same steps through ``Arap`` with the factorisation reused. The binding keeps the topology
+  of the face array it saw last (edges, adjacency, the factorisation's elimination order), so
+  "included" is measured twice: with one face array, as a training loop or an evaluation calls
+  it, and cold, with two face arrays of the same triangles (corners rotated) taking turns, so
+  that every call builds its connectivity and ordering again;
 - numpy/scipy: the same steps written with vectorised numpy (cotangent weights, one-ring
   covariances, batched SVD, right-hand side) and ``scipy.sparse.linalg.factorized``;
 - libigl's ARAP (``arap_precomputation`` + one ``arap_solve`` iteration; it has no soft
@@ -113,6 +117,13 @@ def main() -> None:
         return data
 
     data = igl_data()
+    # The same triangles with their corners rotated: another face array, the same system.
+    faces_turns = [faces, np.ascontiguousarray(faces[:, [1, 2, 0]])]
+
+    def cold() -> np.ndarray:
+        faces_turns.reverse()
+        return iep_geom.correspondence_transfer(pose, shape, faces_turns[0])
+
     rows = [
         (
             "transfer, factorisation reused",
@@ -122,6 +133,11 @@ def main() -> None:
         (
             "transfer, factorisation included",
             lambda: iep_geom.correspondence_transfer(pose, shape, faces),
+            lambda: NumpyTransfer(shape, faces).transfer(pose),
+        ),
+        (
+            "transfer, factorisation and connectivity included (cold)",
+            cold,
             lambda: NumpyTransfer(shape, faces).transfer(pose),
         ),
         (

@@ -441,6 +441,24 @@ def test_surface_area_closed_form() -> None:
     assert iep_geom.surface_area(v * 2, f) == pytest.approx(4 * 2.0 * 1.5)
 
 
+def test_meshes_of_one_face_array_share_a_topology_and_others_do_not() -> None:
+    # The binding keeps the topology of the face array it saw last: a new face array of the
+    # same size and vertex count must still be read, and new positions used.
+    v, f = grid(6, 5, 0.5)
+    v[:, 2] = np.random.default_rng(3).uniform(0.0, 1.0, len(v))
+    other = f.copy()
+    other[::2, 2], other[1::2, 0] = f[1::2, 2], f[::2, 1]  # each cell split by its other diagonal
+    assert not np.array_equal(np.sort(other, axis=1), np.sort(f, axis=1))
+
+    def area(v: np.ndarray, f: np.ndarray) -> float:
+        u, w = v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]
+        return float(np.linalg.norm(np.cross(u, w), axis=1).sum() / 2)
+
+    assert area(v, f) != pytest.approx(area(v, other))
+    for vertices, faces in [(v, f), (v, other), (v * 2, other), (v, f), (v * 3, f)]:
+        assert iep_geom.surface_area(vertices, faces) == pytest.approx(area(vertices, faces))
+
+
 def test_area_scale_brings_a_pose_source_to_an_area_and_leaves_points_alone() -> None:
     v, f = grid(4, 3, 0.5)  # area 3
     assert iep_geom.area_scale(v, f, 12.0) == pytest.approx(2.0)

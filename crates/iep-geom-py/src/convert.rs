@@ -1,6 +1,8 @@
 //! Conversions between numpy arrays and iep-geom's types, and iep-geom's errors as Python
 //! exceptions.
 
+use std::sync::Mutex;
+
 use iep_geom::glam::Vec3;
 use iep_geom::sprs::CsMat;
 use iep_geom::{Connectivity, GeomError, Mesh};
@@ -75,8 +77,25 @@ pub(crate) fn faces(array: &Faces<'_>) -> PyResult<Vec<[u32; 3]>> {
         .collect()
 }
 
+/// The mesh of the face array seen last: its topology (edges, adjacency and the elimination
+/// order that the ARAP factorisations use) is shared with the next mesh of the same faces and
+/// vertex count. A script calls the binding again and again with one face array (a training
+/// loop's teacher, an evaluation over pairs of one body model); each call then skips building
+/// the connectivity, about a third of a 6,890-vertex transfer.
+static LAST_TOPOLOGY: Mutex<Option<Mesh>> = Mutex::new(None);
+
 pub(crate) fn mesh(v: &Positions<'_>, f: &Faces<'_>) -> PyResult<Mesh> {
-    Mesh::new(positions(v, "V")?, faces(f)?).map_err(to_py_err)
+    let (positions, faces) = (positions(v, "V")?, faces(f)?);
+    let mut last = LAST_TOPOLOGY
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    match last.as_ref() {
+        Some(seen) if seen.vertex_count() == positions.len() && seen.faces() == faces => {
+            seen.with_positions(positions)
+        }
+        _ => Mesh::new(positions, faces).inspect(|new| *last = Some(new.clone())),
+    }
+    .map_err(to_py_err)
 }
 
 /// Two meshes of one topology: `b` shares `a`'s faces.

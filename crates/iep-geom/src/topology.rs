@@ -73,6 +73,7 @@ pub struct Topology {
     /// For each entry of `neighbors`, the index of that edge in `edges`.
     neighbor_edges: Vec<u32>,
     opposite_pairs: OnceLock<Vec<[u32; 2]>>,
+    elimination_order: OnceLock<Vec<u32>>,
 }
 
 impl Topology {
@@ -113,6 +114,7 @@ impl Topology {
             neighbors,
             neighbor_edges,
             opposite_pairs: OnceLock::new(),
+            elimination_order: OnceLock::new(),
         })
     }
 
@@ -187,6 +189,42 @@ impl Topology {
             pairs.sort_unstable();
             pairs.dedup();
             pairs
+        })
+    }
+
+    /// The vertices in a fill-reducing elimination order: the approximate minimum degree
+    /// ordering (faer's AMD) of the edge graph. A sparse Cholesky factor of any matrix with the
+    /// mesh's edge pattern (a Laplacian, the ARAP system) numbered in this order fills in
+    /// little. It depends on the connectivity alone, so it is computed once, on first use, and
+    /// shared by every mesh of this topology (about half of the ARAP system's factorisation
+    /// time on a 6,890-vertex body).
+    ///
+    /// ```
+    /// let t = iep_geom::Topology::new(vec![[0, 1, 2], [2, 1, 3]], 4).unwrap();
+    /// let mut order = t.elimination_order().to_vec();
+    /// order.sort_unstable();
+    /// assert_eq!(order, vec![0, 1, 2, 3]); // a permutation of the vertices
+    /// ```
+    pub fn elimination_order(&self) -> &[u32] {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::sparse::SymbolicSparseColMatRef;
+        use faer::sparse::linalg::amd;
+        self.elimination_order.get_or_init(|| {
+            let n = self.vertex_count;
+            // The adjacency's rows are sorted and symmetric: they are its compressed columns.
+            let pattern =
+                SymbolicSparseColMatRef::new_checked(n, n, &self.offsets, None, &self.neighbors);
+            let (mut order, mut inverse) = (vec![0u32; n], vec![0u32; n]);
+            let mut scratch = MemBuffer::new(amd::order_scratch::<u32>(n, self.neighbors.len()));
+            amd::order(
+                &mut order,
+                &mut inverse,
+                pattern,
+                amd::Control::default(),
+                MemStack::new(&mut scratch),
+            )
+            .expect("a mesh's vertex and edge counts fit AMD's u32 indices");
+            order
         })
     }
 
@@ -315,5 +353,60 @@ mod tests {
         let t = Topology::new(vec![[0, 1, 2]], 5).unwrap();
         assert_eq!(t.component_count(), 3);
         assert!(t.neighbors(4).is_empty());
+    }
+
+    /// The nonzeros of the Cholesky factor of a matrix with `t`'s edge pattern (and a
+    /// diagonal), its vertices eliminated in `order`.
+    fn factor_nonzeros(t: &Topology, order: &[u32]) -> usize {
+        use faer::sparse::SymbolicSparseColMat;
+        use faer::sparse::linalg::SupernodalThreshold;
+        use faer::sparse::linalg::cholesky::*;
+        let mut rank = vec![0usize; order.len()];
+        for (k, &v) in order.iter().enumerate() {
+            rank[v as usize] = k;
+        }
+        let (mut starts, mut rows) = (vec![0], Vec::new());
+        for &v in order {
+            let mut above: Vec<usize> = t
+                .neighbors(v as usize)
+                .iter()
+                .map(|&u| rank[u as usize])
+                .filter(|&r| r < rank[v as usize])
+                .collect();
+            above.sort_unstable();
+            rows.extend(above);
+            rows.push(rank[v as usize]);
+            starts.push(rows.len());
+        }
+        let n = order.len();
+        let pattern = SymbolicSparseColMat::new_checked(n, n, starts, None, rows);
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+            ..Default::default()
+        };
+        factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            faer::Side::Upper,
+            SymmetricOrdering::Identity,
+            params,
+        )
+        .unwrap()
+        .len_val()
+    }
+
+    #[test]
+    fn the_elimination_order_fills_in_far_less_than_the_vertex_order_of_a_grid() {
+        let grid = crate::primitives::grid(40, 40, 1.0);
+        let t = grid.topology();
+        let natural: Vec<u32> = (0..t.vertex_count() as u32).collect();
+        let order = t.elimination_order();
+        let mut sorted = order.to_vec();
+        sorted.sort_unstable();
+        assert_eq!(sorted, natural);
+        // Row by row, a 41 × 41 grid's factor holds about 41 entries a column.
+        let (by_rows, by_order) = (factor_nonzeros(t, &natural), factor_nonzeros(t, order));
+        assert!(by_order * 2 < by_rows, "{by_order} against {by_rows}");
+        // Cached: the same slice again.
+        assert!(std::ptr::eq(order, t.elimination_order()));
     }
 }

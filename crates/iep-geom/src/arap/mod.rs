@@ -13,8 +13,8 @@
 //!   `b_i = Σ_j (w_ij / 2)(R_i + R_j)(s_i − s_j)`, `C` the diagonal of soft constraint weights
 //!   and `t` their targets; hard constraints are eliminated from the unknowns.
 //!
-//! [`Arap`] factors `K + C` once (sparse Cholesky, faer's supernodal LLᵀ with a fill-reducing
-//! ordering) and answers any number of local and global steps for that rest shape and those
+//! [`Arap`] factors `K + C` once (sparse Cholesky, faer's LLᵀ, its unknowns in the topology's
+//! fill-reducing [`crate::Topology::elimination_order`]) and answers any number of local and global steps for that rest shape and those
 //! constrained vertices; targets can change between solves.
 //!
 //! **Pose transfer through vertex correspondence** ([`correspondence_transfer`]): the rest shape
@@ -45,8 +45,6 @@ mod system;
 mod tests;
 mod transfer;
 
-use faer::linalg::solvers::{ShapeCore, Solve};
-use faer::sparse::linalg::solvers::Llt;
 use glam::{DMat3, DVec3, Vec3};
 use rayon::prelude::*;
 
@@ -56,7 +54,7 @@ use crate::mesh::Mesh;
 pub use mapped::MappedTransfer;
 use rotation::outer;
 pub use rotation::{nearest_rotation, rotation_power};
-use system::{check_every_component_is_held, constrained_vertices, factor_system};
+use system::{Factor, check_every_component_is_held, constrained_vertices, factor_system};
 pub use transfer::{ShapeTransfer, TransferOptions, correspondence_transfer};
 
 /// The vertices an [`Arap`] solver holds at targets.
@@ -126,7 +124,7 @@ pub struct Arap {
     /// The soft constraints with absolute weights, as a diagonal over the vertices.
     soft: Vec<f64>,
     mean_diagonal: f64,
-    factor: Llt<usize, f64>,
+    factor: Factor,
 }
 
 impl std::fmt::Debug for Arap {
@@ -164,7 +162,7 @@ impl Arap {
             ));
         }
 
-        let (unknown, soft) = constrained_vertices(n, constraints, mean_diagonal)?;
+        let (unknown, soft) = constrained_vertices(rest, constraints, mean_diagonal)?;
         check_every_component_is_held(rest, &unknown, &soft)?;
         let factor = factor_system(rest, &weights, &diagonal, &unknown, &soft)?;
         Ok(Self {
@@ -231,7 +229,7 @@ impl Arap {
         self.check_count(targets.len(), "targets")?;
         let topology = self.rest.topology();
         let rest = self.rest.positions();
-        let unknowns = self.factor.nrows();
+        let unknowns = self.factor.unknowns();
         // Right-hand side, one column per coordinate, in unknown order.
         let rows: Vec<(usize, DVec3)> = (0..rest.len())
             .into_par_iter()
