@@ -24,7 +24,8 @@ import torch
 from conftest import REPO, TINY, config_file
 
 import iep_train.train as train_module
-from iep_train.config import TrainConfig
+from iep_train import losses
+from iep_train.config import Sampling, TrainConfig, read_config
 from iep_train.data.batches import at
 from iep_train.data.layouts import DataSpec
 from iep_train.distributed import Distributed
@@ -57,13 +58,22 @@ def assert_states_equal(a: object, b: object, where: str = "") -> None:
 
 
 def test_stages_switch_the_losses_on_and_ablations_off(synth_set: Path, tmp_path: Path) -> None:
+    lazy = {"r1", "r1_lap"}
+
     def keys_by_stage(config: TrainConfig) -> list[set[str]]:
         trainer = Trainer(config, DataSpec(synth_set), tmp_path, Distributed())
         seen = []
         for _ in range(config.iterations):
             seen.append(set(trainer.step()))
             trainer.iteration += 1
-        return seen[::2]
+        # R1 is lazy: every r1_every iterations, on D_Lap too from stage 2.
+        r1 = [s & lazy for s in seen]
+        due = [config.use_gan and i % config.r1_every == 0 for i in range(config.iterations)]
+        assert [bool(keys) for keys in r1] == due, r1
+        assert all(
+            ("r1_lap" in k) == ("d_lap" in s) for k, s, d in zip(r1, seen, due, strict=True) if d
+        )
+        return [s - lazy for s in seen[::2]]
 
     base = {"d", "rec", "gan_rec"}
     stage2 = base | {"gan_transfer", "extrinsic", "d_lap"}
@@ -87,9 +97,9 @@ def test_random_seeds_ablation_changes_the_geodesic_patches(
     pose, shape, _ = trainer.batches.draw()
     with torch.no_grad():
         swap = trainer.nets.generator(trainer.nets.encoder(pose), shape)
-    adaptive = float(trainer.intrinsic(swap, shape))
+    adaptive = float(losses.intrinsic_loss(swap, trainer.geodesic_targets(swap, shape)))
     trainer.config = replace(TINY, adaptive_seeds=False)
-    random = float(trainer.intrinsic(swap, shape))
+    random = float(losses.intrinsic_loss(swap, trainer.geodesic_targets(swap, shape)))
     assert adaptive > 0 and random > 0 and adaptive != random
 
 
@@ -129,7 +139,7 @@ def teacher_trainer(synth_set: Path, tmp_path: Path, **switches: object) -> Trai
 def test_resampled_sources_lie_on_the_surface_and_carry_the_teacher_targets_exactly(
     synth_set: Path, tmp_path: Path
 ) -> None:
-    trainer = teacher_trainer(synth_set, tmp_path, resample=True)
+    trainer = teacher_trainer(synth_set, tmp_path, sampling=Sampling.RESAMPLE)
     pose, shape, _ = trainer.batches.draw()
     faces = trainer.batches.faces
     draws = [trainer.batches.surface_samples(50, 400) for _ in range(6)]
@@ -158,13 +168,13 @@ def test_resampled_sources_lie_on_the_surface_and_carry_the_teacher_targets_exac
     seen = trainer.teacher_pose_sources(pose)
     assert seen.shape[1] != pose.shape[1] or not torch.equal(seen, pose)
     with pytest.raises(ValueError, match="resample needs the teacher"):
-        replace(TINY, resample=True)
+        replace(TINY, sampling=Sampling.RESAMPLE)
 
 
 def test_subsampled_sources_are_subsets_of_the_vertices_and_the_losses_read_the_same_ones(
     synth_set: Path, tmp_path: Path
 ) -> None:
-    trainer = teacher_trainer(synth_set, tmp_path, subsample=True)
+    trainer = teacher_trainer(synth_set, tmp_path, sampling=Sampling.SUBSAMPLE)
     pose, shape, _ = trainer.batches.draw()
     n = pose.shape[1]
     seen = [trainer.generator_points() for _ in range(6)]
@@ -183,9 +193,7 @@ def test_subsampled_sources_are_subsets_of_the_vertices_and_the_losses_read_the_
     codes_seen = [trainer.teacher_pose_sources(pose).shape[1] for _ in range(6)]
     assert all(n // 4 <= m <= n // 2 for m in codes_seen), codes_seen
     with pytest.raises(ValueError, match="subsample needs the teacher"):
-        replace(TINY, subsample=True)
-    with pytest.raises(ValueError, match="pick one"):
-        replace(trainer.config, resample=True)
+        replace(TINY, sampling=Sampling.SUBSAMPLE)
     with pytest.raises(ValueError, match="subsample_fraction"):
         replace(trainer.config, subsample_fraction=(0.5, 0.25))
 
@@ -193,7 +201,7 @@ def test_subsampled_sources_are_subsets_of_the_vertices_and_the_losses_read_the_
 def test_topologies_show_g_the_surface_s_topologies_and_the_losses_read_the_same_points(
     synth_set: Path, tmp_path: Path
 ) -> None:
-    trainer = teacher_trainer(synth_set, tmp_path, topologies=True)
+    trainer = teacher_trainer(synth_set, tmp_path, sampling=Sampling.TOPOLOGIES)
     pose, shape, _ = trainer.batches.draw()
     counts = {len(t) for t in trainer.batches.retopologies}
     assert len(counts) == 5 and pose.shape[1] in counts, counts
@@ -215,9 +223,28 @@ def test_topologies_show_g_the_surface_s_topologies_and_the_losses_read_the_same
     assert len(sampled) > 5 and len(subsets) > 5, codes_seen
     assert all(min(counts) // 2 <= m <= max(counts) for m in subsets), codes_seen
     with pytest.raises(ValueError, match="topologies needs the teacher"):
-        replace(TINY, topologies=True)
+        replace(TINY, sampling=Sampling.TOPOLOGIES)
+
+
+def test_what_g_sees_is_one_answer_and_old_run_folders_still_read(
+    synth_set: Path, tmp_path: Path
+) -> None:
+    with pytest.raises(SystemExit):  # argparse refuses two answers
+        main(["--data", str(synth_set), "--out", str(tmp_path / "r"), "--resample", "--subsample"])
+    # A config.json written before ``sampling`` (one boolean an answer), as runs/bundle's.
+    old = TINY.to_json()
+    del old["sampling"]
+    for name in ("resample", "subsample", "topologies"):
+        old_form = old | {"resample": False, "subsample": False, "topologies": False, name: True}
+        with pytest.raises(ValueError, match="needs the teacher"):
+            TrainConfig.from_json(old_form)
+        taught = old_form | {"teacher": True, "use_gan": False, "use_geodesic": False}
+        assert TrainConfig.from_json(taught).sampling is Sampling(name)
+    both = old | {"resample": True, "topologies": True}
     with pytest.raises(ValueError, match="pick one"):
-        replace(trainer.config, subsample=True)
+        TrainConfig.from_json(both)
+    assert TrainConfig.from_json(old | {"resample": False}).sampling is Sampling.VERTICES
+    assert read_config(REPO / "runs" / "bundle")[0].sampling is Sampling.TOPOLOGIES
 
 
 @pytest.mark.parametrize("switch", ["resample", "subsample", "topologies"])
@@ -240,17 +267,17 @@ def test_what_g_sees_is_chosen_on_the_command_line_and_saved_with_the_run(
         ]
     )
     saved = json.loads((run / "config.json").read_text())
-    assert saved[switch] is True and checkpoint(run)["iteration"] == 2
-    assert all(saved[o] is False for o in {"resample", "subsample", "topologies"} - {switch})
+    assert saved["sampling"] == switch and checkpoint(run)["iteration"] == 2
+    assert TrainConfig.from_json(checkpoint(run)["config"]).sampling is Sampling(switch)
 
 
 @pytest.mark.parametrize(
     ("term", "options"),
     [
         ("teacher", {}),
-        ("teacher", {"resample": True, "use_geodesic": False}),
-        ("teacher", {"subsample": True, "use_geodesic": False}),
-        ("teacher", {"topologies": True, "use_geodesic": False}),
+        ("teacher", {"sampling": Sampling.RESAMPLE, "use_geodesic": False}),
+        ("teacher", {"sampling": Sampling.SUBSAMPLE, "use_geodesic": False}),
+        ("teacher", {"sampling": Sampling.TOPOLOGIES, "use_geodesic": False}),
         ("self_supervision", {}),
     ],
     ids=[

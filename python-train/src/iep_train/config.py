@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 from dataclasses import asdict, dataclass, field, fields, replace
+from enum import Enum
 from pathlib import Path
 
 import iep_geom
@@ -25,6 +26,31 @@ class LossWeights:
     intrinsic: float = 1.0
     teacher: float = 1.0
     self_supervision: float = 1.0
+
+
+class Sampling(str, Enum):
+    """What G re-poses of each training mesh (and, under the teacher, what E reads of each pose
+    source): answers that exclude each other, so one field (``--resample``, ``--subsample``
+    and ``--topologies`` choose it). All but ``VERTICES`` need the teacher without the GAN and
+    the intrinsic loss: the discriminators and the geodesics need the topology's vertices."""
+
+    #: Every vertex of the training topology (E, under the teacher: a random half to all).
+    VERTICES = "vertices"
+    #: E's pose sources and G's shape sources as random surface samples of varying density and
+    #: count (``resample_points`` apart), the teacher's targets carried to the shape samples by
+    #: the same barycentric weights.
+    RESAMPLE = "resample"
+    #: One random subset of the topology's vertices each iteration for G (pose and shape
+    #: sources alike; the losses read the same vertices) and its own for E, each a fraction of
+    #: the vertices drawn from ``subsample_fraction``: every per-vertex cost shrinks with it.
+    SUBSAMPLE = "subsample"
+    #: G's shape sources (and the pose source where G reconstructs it) on one of several
+    #: topologies of the training surface each iteration, the teacher's targets carried to them
+    #: by barycentric weights (the topology itself, decimations and remeshings at 1,000-10,000
+    #: vertices: :mod:`iep_train.data.retopology`); E reads the pose source as a random half to
+    #: all of one such topology's vertices or, half the time, as ``resample_points`` surface
+    #: samples of varying density.
+    TOPOLOGIES = "topologies"
 
 
 @dataclass(frozen=True)
@@ -64,24 +90,10 @@ class TrainConfig:
     #: The geometric teacher: the correspondence transfer of each pair as a pseudo-target, and
     #: pose codes from shuffled subsets of the pose source's vertices (needs no labels).
     teacher: bool = False
-    #: With the teacher: E's pose sources and G's shape sources as random surface samples of
-    #: varying density and count (``resample_points`` apart), the teacher's targets carried to
-    #: the shape samples by the same barycentric weights, instead of the topology's vertices.
-    resample: bool = False
+    #: What G (and, under the teacher, E) reads of each mesh.
+    sampling: Sampling = Sampling.VERTICES
     resample_points: tuple[int, int] = (1_000, 10_000)
-    #: With the teacher: G re-poses one random subset of the topology's vertices each
-    #: iteration (pose and shape sources alike; the losses read the same vertices), and E reads
-    #: its own; each subset's size a fraction of the vertices drawn from ``subsample_fraction``.
-    #: Every per-vertex cost of an iteration shrinks with it.
-    subsample: bool = False
     subsample_fraction: tuple[float, float] = (0.25, 0.5)
-    #: With the teacher: G's shape sources (and the pose source where G reconstructs it) on one
-    #: of several topologies of the training surface each iteration, the teacher's targets
-    #: carried to them by barycentric weights (the topology itself, decimations and remeshings
-    #: at 1,000-10,000 vertices: :mod:`iep_train.data.retopology`); E reads the pose source as
-    #: a random half to all of one such topology's vertices or, half the time, as
-    #: ``resample_points`` surface samples of varying density.
-    topologies: bool = False
     #: The ARAP self-supervision: G(E(x), swung(x)) = x, with x's extremities swung by ARAP
     #: (:mod:`iep_train.self_supervision`; needs no labels).
     self_supervision: bool = False
@@ -92,18 +104,13 @@ class TrainConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("resample", "subsample", "topologies"):
-            if getattr(self, name) and not (
-                self.teacher and not self.use_gan and not self.use_geodesic
-            ):
-                raise ValueError(
-                    f"{name} needs the teacher without the GAN and the intrinsic loss (--teacher "
-                    "--no-gan --no-geodesic): the discriminators and the geodesics need the "
-                    "topology's vertices"
-                )
-        if self.resample + self.subsample + self.topologies > 1:
+        if self.sampling is not Sampling.VERTICES and not (
+            self.teacher and not self.use_gan and not self.use_geodesic
+        ):
             raise ValueError(
-                "resample, subsample and topologies are answers to what G sees: pick one"
+                f"{self.sampling.value} needs the teacher without the GAN and the intrinsic loss "
+                "(--teacher --no-gan --no-geodesic): the discriminators and the geodesics need "
+                "the topology's vertices"
             )
         low, high = self.resample_points
         if not 3 <= low <= high:
@@ -124,15 +131,23 @@ class TrainConfig:
         return 1 if iteration < s1 else 2 if iteration < s1 + s2 else 3
 
     def to_json(self) -> dict:
-        return asdict(self)
+        return asdict(self) | {"sampling": self.sampling.value}
 
     @classmethod
     def from_json(cls, data: dict) -> TrainConfig:
+        data = dict(data)
+        # Runs written before ``sampling`` kept one boolean per answer.
+        chosen = [name for name in OLD_SAMPLING_SWITCHES if data.pop(name, False)]
+        if len(chosen) > 1:
+            raise ValueError(f"{' and '.join(chosen)} are answers to what G sees: pick one")
+        if chosen:
+            data["sampling"] = chosen[0]
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown config keys: {', '.join(unknown)}")
-        data = dict(data)
+        if "sampling" in data:
+            data["sampling"] = Sampling(data["sampling"])
         if "weights" in data:
             data["weights"] = LossWeights(**data["weights"])
         for key in ("stages", "betas", "resample_points", "subsample_fraction"):
@@ -140,6 +155,9 @@ class TrainConfig:
                 data[key] = tuple(data[key])
         return cls(**data)
 
+
+#: The switches a config.json kept before :class:`Sampling` (read, never written).
+OLD_SAMPLING_SWITCHES = ("resample", "subsample", "topologies")
 
 #: The paper's schedule and rates, and a CPU-sized one: a small network, a larger learning rate
 #: (β1 0 as the paper's) and a short schedule that fits hours on two cores.
@@ -221,21 +239,28 @@ def parse_args(argv: list[str] | None, description: str) -> argparse.Namespace:
         action="store_true",
         help="the geometric teacher: the correspondence transfer of each pair as its target",
     )
-    parser.add_argument(
+    sampling = parser.add_mutually_exclusive_group()
+    sampling.add_argument(
         "--resample",
-        action="store_true",
+        dest="sampling",
+        action="store_const",
+        const=Sampling.RESAMPLE,
         help="with --teacher: pose and shape sources as random surface samples (1,000-10,000 "
         "points of varying density), not the topology's vertices",
     )
-    parser.add_argument(
+    sampling.add_argument(
         "--subsample",
-        action="store_true",
+        dest="sampling",
+        action="store_const",
+        const=Sampling.SUBSAMPLE,
         help="with --teacher: G and E each read a random quarter to half of the topology's "
         "vertices an iteration, the losses the same vertices",
     )
-    parser.add_argument(
+    sampling.add_argument(
         "--topologies",
-        action="store_true",
+        dest="sampling",
+        action="store_const",
+        const=Sampling.TOPOLOGIES,
         help="with --teacher: G's shape sources on the training topology, its decimations and "
         "remeshings (1,000-10,000 vertices), the teacher's targets carried to them; E's pose "
         "sources subsets of them or surface samples of varying density",
@@ -285,9 +310,7 @@ def configure(args: argparse.Namespace) -> tuple[TrainConfig, DataSpec, Path | N
             "use_dlap": False if args.no_dlap else None,
             "use_gan": False if args.no_gan else None,
             "teacher": args.teacher or None,
-            "resample": args.resample or None,
-            "subsample": args.subsample or None,
-            "topologies": args.topologies or None,
+            "sampling": args.sampling,
             "self_supervision": args.self_supervision or None,
             "use_geodesic": False if args.no_geodesic else None,
             "adaptive_seeds": False if args.random_seeds else None,

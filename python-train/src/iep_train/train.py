@@ -39,7 +39,6 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import iep_geom
@@ -50,30 +49,20 @@ from tqdm import tqdm
 
 from iep_train import losses
 from iep_train.atomic import atomic_path
-from iep_train.config import TrainConfig, configure, parse_args, write_config
+from iep_train.config import Sampling, TrainConfig, configure, parse_args, write_config
 from iep_train.data import bounding_box_centre
 from iep_train.data.batches import Batches, at
 from iep_train.data.layouts import DataSpec
 from iep_train.distributed import Distributed
 from iep_train.model import CONFIGS, Networks
+from iep_train.objective import Phase, Term, objective
+from iep_train.passes import DiscriminatorPass, GeneratorPass, Step, frozen
 from iep_train.profile import Profile
 from iep_train.self_supervision import find_extremities, swing
 from iep_train.signals import stop_requests
 
 #: Bumped when a checkpoint's contents change.
 CHECKPOINT_FORMAT = 1
-
-
-@dataclass(frozen=True)
-class Step:
-    """One unsupervised iteration's inputs, shared by the D and G steps: the batch, its stage,
-    and D_Lap's sample and reference patches (``None`` when D_Lap is off or not yet on)."""
-
-    pose: Tensor
-    shape: Tensor
-    stage: int
-    sample: losses.ExtrinsicSample | None
-    refs: Tensor | None
 
 
 class Trainer:
@@ -93,6 +82,7 @@ class Trainer:
         self.geodesic_graph = iep_geom.GeodesicGraph(self.batches.meshes_raw[0], self.batches.faces)
         if config.self_supervision:
             self.extremities = find_extremities(self.batches.meshes_raw[0], self.batches.faces)
+        self.terms = objective(config)
         self.iteration = 0
         self.profile = Profile()
 
@@ -147,141 +137,82 @@ class Trainer:
     # --- one iteration ---------------------------------------------------------------------
 
     def step(self) -> dict[str, float]:
+        """One iteration: D's step where the objective has D terms this iteration, then G's,
+        then the EMA networks. Returns every applied term, unweighted."""
         part = self.profile.part
         with part("iteration"):
             with part("batch"):
-                pose, shape, truth = self.batches.draw()
-            if self.config.supervised:
-                logs = self.supervised_step(pose, shape, truth)
-            else:
-                logs = self.unsupervised_step(pose, shape)
+                step = Step(self, *self.batches.draw())
+            applied = [t for t in self.terms if t.applies(step.stage, self.iteration)]
+            d_terms = [t for t in applied if t.phase is Phase.DISCRIMINATOR]
+            logs = {}
+            if d_terms:
+                with part("D and D_Lap step"):
+                    logs = self.discriminator_step(step, d_terms)
+            g_terms = [t for t in applied if t.phase is Phase.GENERATOR]
+            logs |= self.generator_step(step, g_terms)
             with part("EMA"):
                 self.nets.ema_encoder.update_parameters(self.nets.encoder)
                 self.nets.ema_generator.update_parameters(self.nets.generator)
         return logs
 
-    def unsupervised_step(self, pose: Tensor, shape: Tensor) -> dict[str, float]:
-        stage = self.config.stage(self.iteration)
-        sample = None
-        if stage >= 2 and self.config.use_dlap and self.config.use_gan:
-            c = self.config
-            sample = losses.draw_extrinsic(
-                self.batches.meshes_raw[0],
-                self.batches.faces,
-                self.batches.rng,
-                references=c.extrinsic_references,
-                points=c.extrinsic_points,
-                patches=c.extrinsic_patches,
-                k=c.extrinsic_patch_size,
-                max_iterations=c.max_smoothing,
-            )
-        refs = None
-        if sample is not None:
-            with torch.no_grad():
-                refs = losses.reference_patches(pose, self.operator, sample)
-        step = Step(pose, shape, stage, sample, refs)
-        logs = {}
-        if self.config.use_gan:
-            with self.profile.part("D and D_Lap step"):
-                logs = self.discriminator_step(step)
-        return logs | self.generator_step(step)
-
-    def discriminator_step(self, step: Step) -> dict[str, float]:
-        n, c = self.nets, self.config
-        pose, shape, stage, sample, refs = step.pose, step.shape, step.stage, step.sample, step.refs
-        with torch.no_grad():
-            code = n.encoder(pose)
-            fakes = [n.generator(code, pose)]
-            if stage >= 2:
-                fakes.append(n.generator(code, shape))
-        r1 = self.iteration % c.r1_every == 0
-        r1_weight = c.r1_gamma / 2 * c.r1_every
-        real = pose.detach().requires_grad_(r1)
-        real_logits = n.discriminator(real)
-        fake_logits = n.discriminator(torch.cat(fakes))
-        loss = loss_d = losses.discriminator_gan_loss(real_logits, fake_logits)
-        if r1:
-            loss = loss + r1_weight * losses.r1_penalty(real_logits, [real])
-        logs = {"d": loss_d.item()}
-        if sample is not None:
-            judged = pose.detach().requires_grad_(r1)
-            real_pairs = losses.cooccurrence_logits(n.dlap, judged, refs, self.operator, sample)
-            fake_pairs = losses.cooccurrence_logits(n.dlap, fakes[1], refs, self.operator, sample)
-            loss_lap = losses.discriminator_gan_loss(real_pairs, fake_pairs)
-            loss = loss + loss_lap
-            if r1:
-                loss = loss + r1_weight * losses.r1_penalty(real_pairs, [judged])
-            logs["d_lap"] = loss_lap.item()
+    def discriminator_step(self, step: Step, terms: list[Term]) -> dict[str, float]:
+        n = self.nets
+        differentiated = {t.differentiates for t in terms if t.differentiates is not None}
+        results = DiscriminatorPass(self, step, differentiated)
+        values = {t.name: t(results) for t in terms}
+        loss = sum(t.weight * values[t.name] for t in terms)
         n.d_optimiser.zero_grad(set_to_none=True)
         loss.backward()
         self.group.average_gradients([*n.discriminator.parameters(), *n.dlap.parameters()])
         n.d_optimiser.step()
-        return logs
+        return {k: v.item() for k, v in values.items()}
 
-    def generator_step(self, step: Step) -> dict[str, float]:
-        n, c, w = self.nets, self.config, self.config.weights
-        pose, shape, stage, sample, refs = step.pose, step.shape, step.stage, step.sample, step.refs
-        code = n.encoder(self.teacher_pose_sources(pose) if c.teacher else pose)
-        # G re-poses what it sees of the sources (all their vertices, a subset of them, or
-        # surface samples), and each per-vertex loss reads the same points.
-        seen = self.generator_points()
-        pose_seen = seen(pose)
-        rec = n.generator(code, pose_seen)
-        terms = {"rec": losses.reconstruction_loss(rec, pose_seen)}
-        if c.use_gan:
-            terms["gan_rec"] = losses.generator_gan_loss(n.discriminator(rec))
-        swap = n.generator(code, seen(shape)) if stage >= 2 or c.teacher else None
-        if c.teacher:
-            with self.profile.part("teacher targets (iep_geom)"):
-                targets = self.teacher_targets(pose, shape)
-            terms["teacher"] = losses.reconstruction_loss(swap, seen(targets))
-        if c.self_supervision:
-            with self.profile.part("swung pose sources (iep_geom)"):
-                swung = self.swung(pose)
-            terms["self_supervision"] = losses.reconstruction_loss(n.generator(code, swung), pose)
-        if stage >= 2:
-            if c.use_gan:
-                terms["gan_transfer"] = losses.generator_gan_loss(n.discriminator(swap))
-            if sample is not None:
-                terms["extrinsic"] = losses.extrinsic_generator_loss(
-                    n.dlap, swap, refs, self.operator, sample
-                )
-            if stage >= 3 and c.use_geodesic:
-                with self.profile.part("intrinsic loss (geodesic targets)"):
-                    terms["intrinsic"] = self.intrinsic(swap, shape)
-        loss = sum(getattr(w, k) * v for k, v in terms.items())
-        self._generator_update(loss)
-        return {k: v.item() for k, v in terms.items()}
+    def generator_step(self, step: Step, terms: list[Term]) -> dict[str, float]:
+        n = self.nets
+        with frozen(n.discriminator, n.dlap):
+            results = GeneratorPass(self, step)
+            values = {t.name: t(results) for t in terms}
+            self._generator_update(sum(t.weight * values[t.name] for t in terms))
+        return {k: v.item() for k, v in values.items()}
+
+    def _generator_update(self, loss: Tensor) -> None:
+        n = self.nets
+        with self.profile.part("G backward and update"):
+            n.g_optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            self.group.average_gradients([*n.encoder.parameters(), *n.generator.parameters()])
+            n.g_optimiser.step()
 
     def teacher_pose_sources(self, pose: Tensor) -> Tensor:
-        """What E sees of the pose sources under the teacher: random surface samples with
-        ``resample``; with ``topologies``, half the time those and else a random half to all of
-        one topology's vertices in a random order; else their vertices in a random order, a
-        random half to all of them (a ``subsample_fraction`` of them with ``subsample``)."""
-        c = self.config
-        if c.resample or (c.topologies and self.batches.rng.random() < 0.5):
-            return at(pose, self.batches.surface_samples(*c.resample_points))
-        if c.topologies:
-            return at(pose, self.batches.retopology(0.5, 1))
-        fraction = c.subsample_fraction if c.subsample else (0.5, 1)
-        return pose[:, self.batches.vertex_subset(*fraction)]
+        """What E sees of the pose sources under the teacher (see :class:`Sampling`): random
+        surface samples; half the time those and else a random half to all of one topology's
+        vertices in a random order; or their vertices in a random order, a random half to all
+        of them (a ``subsample_fraction`` of them when subsampling)."""
+        c, batches = self.config, self.batches
+        topologies = c.sampling is Sampling.TOPOLOGIES
+        if c.sampling is Sampling.RESAMPLE or (topologies and batches.rng.random() < 0.5):
+            return at(pose, batches.surface_samples(*c.resample_points))
+        if topologies:
+            return at(pose, batches.retopology(0.5, 1))
+        subsample = c.sampling is Sampling.SUBSAMPLE
+        fraction = c.subsample_fraction if subsample else (0.5, 1)
+        return pose[:, batches.vertex_subset(*fraction)]
 
     def generator_points(self) -> Callable[[Tensor], Tensor]:
         """What G sees of this iteration's meshes ``[B, N, 3]`` (and where its per-vertex
-        losses are read): every vertex, one random subset of them with ``subsample``, random
-        surface samples with ``resample``, or the vertices of one of the surface's topologies
-        with ``topologies`` (so that a per-vertex quantity, the teacher's targets included,
-        carries over exactly)."""
-        c = self.config
-        if c.resample or c.topologies:
-            where = (
-                self.batches.surface_samples(*c.resample_points)
-                if c.resample
-                else self.batches.retopology()
-            )
+        losses are read, see :class:`Sampling`): every vertex, one random subset of them,
+        random surface samples, or the vertices of one of the surface's topologies (so that a
+        per-vertex quantity, the teacher's targets included, carries over exactly)."""
+        c, batches = self.config, self.batches
+        if c.sampling is Sampling.RESAMPLE:
+            where = batches.surface_samples(*c.resample_points)
             return lambda meshes: at(meshes, where)
-        if c.subsample:
-            keep = self.batches.vertex_subset(*c.subsample_fraction)
+        if c.sampling is Sampling.TOPOLOGIES:
+            topology = batches.retopology()
+            return lambda meshes: at(meshes, topology)
+        if c.sampling is Sampling.SUBSAMPLE:
+            keep = batches.vertex_subset(*c.subsample_fraction)
             return lambda meshes: meshes[:, keep]
         return lambda meshes: meshes
 
@@ -302,11 +233,11 @@ class Trainer:
         swung = [swing(x, faces, self.extremities, rng) for x in pose.cpu().numpy()]
         return torch.from_numpy(np.stack(swung).astype(np.float32)).to(pose.device)
 
-    def intrinsic(self, swap: Tensor, shape: Tensor) -> Tensor:
-        """The regional geodesic loss of each swapped mesh against its shape source, on patches
-        re-ranked from this iteration's output."""
+    def geodesic_targets(self, swap: Tensor, shape: Tensor) -> losses.GeodesicTargets:
+        """The intrinsic loss's targets for each swapped mesh against its shape source, on
+        patches re-ranked from this iteration's output."""
         c = self.config
-        targets = losses.geodesic_targets(
+        return losses.geodesic_targets(
             self.geodesic_graph,
             swap.detach().cpu().numpy(),
             shape.cpu().numpy(),
@@ -314,25 +245,6 @@ class Trainer:
             k=c.intrinsic_patch_size,
             rng=None if c.adaptive_seeds else self.batches.rng,
         )
-        return losses.intrinsic_loss(swap, targets)
-
-    def supervised_step(self, pose: Tensor, shape: Tensor, truth: Tensor) -> dict[str, float]:
-        n = self.nets
-        code = n.encoder(pose)
-        terms = {
-            "supervised": losses.reconstruction_loss(n.generator(code, shape), truth),
-            "rec": losses.reconstruction_loss(n.generator(code, pose), pose),
-        }
-        self._generator_update(sum(terms.values()))
-        return {k: v.item() for k, v in terms.items()}
-
-    def _generator_update(self, loss: Tensor) -> None:
-        n = self.nets
-        with self.profile.part("G backward and update"):
-            n.g_optimiser.zero_grad(set_to_none=True)
-            loss.backward()
-            self.group.average_gradients([*n.encoder.parameters(), *n.generator.parameters()])
-            n.g_optimiser.step()
 
     # --- the loop --------------------------------------------------------------------------
 

@@ -7,7 +7,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from iep_train.config import TrainConfig
+from iep_train.config import Sampling, TrainConfig
 from iep_train.data import bounding_box_centre
 from iep_train.data.layouts import DataSpec, training_set
 from iep_train.data.retopology import Retopology, retopologies
@@ -47,9 +47,9 @@ class Batches:
         self.face_areas = np.linalg.norm(np.cross(edges[:, 0], edges[:, 1]), axis=1)
         self.face_centroids = corners.mean(axis=1)
         self.rng = np.random.default_rng([config.seed, rank])
-        #: With ``topologies``: the training surface's topologies, its own first.
+        #: With ``Sampling.TOPOLOGIES``: the training surface's topologies, its own first.
         self.retopologies: list[Retopology] = []
-        if config.topologies:
+        if config.sampling is Sampling.TOPOLOGIES:
             self.retopologies = retopologies(meshes[0].numpy(), self.faces, config.seed)
         self.batch_size = config.batch_size
         self.pairs: dict[tuple[int, str], int] = {}
