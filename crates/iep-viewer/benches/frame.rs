@@ -23,10 +23,11 @@ use std::sync::Arc;
 use criterion::{Criterion, criterion_group, criterion_main};
 use iep_infer::{Device, Model, Retarget, Route};
 use iep_viewer::camera::OrbitCamera;
+use iep_viewer::controls::Controls;
 use iep_viewer::inference::{pipeline, result_for};
 use iep_viewer::offscreen::Offscreen;
 use iep_viewer::role::{PerRole, Role};
-use iep_viewer::scene::{Controls, Loaded, Scene};
+use iep_viewer::scene::{Loaded, Scene};
 
 const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets");
 

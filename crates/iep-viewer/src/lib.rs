@@ -24,6 +24,7 @@
 pub mod app;
 pub mod camera;
 pub mod colormap;
+pub mod controls;
 pub mod error;
 pub mod headless;
 pub mod inference;
@@ -32,6 +33,7 @@ pub mod render;
 pub mod role;
 pub mod scene;
 pub mod views;
+pub mod worker;
 
 use std::path::Path;
 

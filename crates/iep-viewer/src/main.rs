@@ -14,10 +14,11 @@ use iep_geom::{Axes, Axis, Sequence};
 use iep_infer::{Device, Method, Model, Route, bundled};
 use iep_viewer::app::{Options, ViewerApp};
 use iep_viewer::camera::OrbitCamera;
+use iep_viewer::controls::Controls;
 use iep_viewer::inference::{pipeline, result_for};
 use iep_viewer::offscreen::Offscreen;
 use iep_viewer::role::{PerRole, Role};
-use iep_viewer::scene::{ColourMap, Controls, Loaded, Scene};
+use iep_viewer::scene::{ColourMap, Loaded, Scene};
 
 #[derive(Parser, Debug)]
 #[command(version, about)]

@@ -14,11 +14,12 @@ use common::{
 use iep_geom::{Axes, Mesh};
 use iep_infer::{Device, Method, Model, ModelSource, Pipeline, PoseSource, Route, Settings};
 use iep_viewer::camera::OrbitCamera;
+use iep_viewer::controls::Controls;
 use iep_viewer::inference::{pipeline, result_for};
 use iep_viewer::offscreen::Offscreen;
 use iep_viewer::render::BACKGROUND;
 use iep_viewer::role::{PerRole, Role};
-use iep_viewer::scene::{ColourMap, Controls, Loaded, Scene};
+use iep_viewer::scene::{ColourMap, Loaded, Scene};
 use image::codecs::gif::GifDecoder;
 use image::{AnimationDecoder, RgbaImage};
 

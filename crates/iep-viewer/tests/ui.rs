@@ -16,8 +16,9 @@ use iep_geom::Mesh;
 use iep_infer::Device;
 use iep_infer::{Method, Route};
 use iep_viewer::app::{Options, ViewerApp};
+use iep_viewer::controls::Controls;
 use iep_viewer::role::Role;
-use iep_viewer::scene::{ColourMap, Controls};
+use iep_viewer::scene::ColourMap;
 
 /// The label of the blend slider with the geometric method (the panel's words).
 const BLEND: &str = "blend rotations b to a";

@@ -7,72 +7,21 @@ use std::sync::Arc;
 
 use iep_geom::glam::{DMat3, Vec3};
 use iep_geom::{
-    Axes, Mesh, Method, RegisterOptions, Registration, Route, ShapeTransfer, Surface,
-    TransferOptions,
+    Mesh, Method, RegisterOptions, Registration, Route, ShapeTransfer, Surface, TransferOptions,
 };
 
 mod motion;
 mod placement;
+mod settings;
 
 pub use motion::{MAPPED_POSITION_WEIGHT, Motion, Retarget};
 use placement::{Placed, Placement};
+pub use settings::{Codes, Settings};
 
 use crate::assets::bundled;
 use crate::error::{InferError, Result};
 use crate::source::{ModelSource, PoseSource};
-use crate::{Device, Model, PoseCode};
-
-/// How a pipeline puts poses on its shape source.
-#[derive(Debug, Clone)]
-pub struct Settings {
-    /// Which method.
-    pub method: Method,
-    /// Whether the model's results are refined onto the shape source
-    /// ([`TransferOptions::REFINE`]: its own edges, the result's pose).
-    pub refine: bool,
-    /// Whether [`Pipeline::transfer`] first fits the model's pose code to the pose source's
-    /// surface ([`Model::fit_pose`], the pose source matched at the shape source's area by
-    /// [`Surface::scale_to`]) and decodes that code. A raw result (`refine` off) is the
-    /// network's alone: never fitted.
-    pub fit: bool,
-    /// Whether a refined result of [`Pipeline::transfer`] is then registered onto the pose
-    /// source's surface ([`Registration`], b as the rest shape) and refined again. A raw
-    /// result (`refine` off) is never registered.
-    pub register: bool,
-    /// Where the model comes from.
-    pub model: ModelSource,
-    /// Where the model runs when the pipeline loads it.
-    pub device: Device,
-    /// The inputs' up and front where known; the model reads both inputs turned into its
-    /// canonical frame (detected where not given, [`Axes`]) and scaled into its units (a power
-    /// of ten, [`iep_geom::unit_factor`]), and the result is put back into the shape source's.
-    pub axes: Axes,
-}
-
-impl Default for Settings {
-    /// What the command line does without options: auto, fitted, refined and registered, the
-    /// bundled model on the best device, frames detected.
-    fn default() -> Settings {
-        Settings {
-            method: Method::Auto,
-            refine: true,
-            fit: true,
-            register: true,
-            model: ModelSource::Bundled,
-            device: Device::best_available(),
-            axes: Axes::default(),
-        }
-    }
-}
-
-/// The pose codes of a pair.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Codes {
-    /// The pose source's.
-    pub pose: PoseCode,
-    /// The shape source's own.
-    pub shape: PoseCode,
-}
+use crate::{Model, PoseCode};
 
 /// One shape source and the means to put poses on it: the geometric transfer and the
 /// refinement, each factored for the shape source the first time it is needed, and the model,

@@ -9,8 +9,8 @@ use iep_geom::Sequence;
 use iep_infer::{Batch, InferError, Model, Retarget};
 
 use super::*;
+use crate::controls::Controls;
 use crate::inference::{pipeline, result_for};
-use crate::scene::Controls;
 
 /// The glTF file's frame rate is the timeline's.
 const GLB_NAME: &str = "motion.glb";

@@ -14,12 +14,14 @@ use iep_infer::{Device, Metadata, Method, Route};
 
 use crate::camera::OrbitCamera;
 use crate::colormap::Legend;
+use crate::controls::Controls;
 use crate::error::ViewerError;
-use crate::inference::{Encoded, Job, Key, Reply, Request, Worker};
+use crate::inference::{Encoded, Request};
 use crate::render::Renderer;
 use crate::role::{PerRole, Role};
-use crate::scene::{ColourMap, Colouring, Controls, Loaded, Scene};
+use crate::scene::{ColourMap, Colouring, Loaded, Scene};
 use crate::views::Views;
+use crate::worker::{Job, Key, Reply, Worker};
 use capture::Measure;
 use colours::Colourer;
 use export::Export;
