@@ -17,6 +17,7 @@ __all__ = [
     "DEFAULT_PATCH_SIZE",
     "DEFAULT_SEEDS",
     "GeodesicGraph",
+    "GltfScene",
     "MAX_SMOOTHING_ITERATIONS",
     "MappedTransfer",
     "PathTrees",
@@ -210,6 +211,15 @@ class MappedTransfer:
         position_weight: float = 1e-3,
     ) -> MappedTransfer: ...
     def transfer(self, frame: ArrayLike) -> _F32: ...
+
+@final
+class GltfScene:
+    def __new__(cls, path: str | PathLike[str]) -> GltfScene: ...
+    def rest(self) -> tuple[_F32, _I64]: ...
+    @property
+    def clips(self) -> list[str]: ...
+    def posed(self, clip: int, t: float) -> _F32: ...
+    def motion(self, name: str | None = None, fps: float | None = None) -> tuple[_F32, float]: ...
 
 @final
 class Registration:

@@ -119,6 +119,18 @@ pub(crate) fn connectivity(name: &str) -> PyResult<Connectivity> {
     }
 }
 
+/// A mesh as `(V float32[n,3], F int64[m,3])`.
+pub(crate) fn mesh_arrays<'py>(py: Python<'py>, mesh: &Mesh) -> MeshArrays<'py> {
+    let flat: Vec<i64> = mesh
+        .faces()
+        .iter()
+        .flatten()
+        .map(|&i| i64::from(i))
+        .collect();
+    let f = Array2::from_shape_vec((mesh.face_count(), 3), flat).expect("m × 3");
+    (vec3_array(py, mesh.positions()), f.into_pyarray(py))
+}
+
 pub(crate) fn vec3_array<'py>(py: Python<'py>, points: &[Vec3]) -> Bound<'py, PyArray2<f32>> {
     let flat: Vec<f32> = points.iter().flat_map(Vec3::to_array).collect();
     Array2::from_shape_vec((points.len(), 3), flat)

@@ -6,27 +6,21 @@ use std::path::PathBuf;
 use iep_geom::glam::Vec3;
 use iep_geom::sprs::CsMat;
 use iep_geom::{GeomError, Mesh};
-use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::ndarray::{Array1, Array3};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::*;
 
-/// load_mesh(path) -> (V float32[n,3], F int64[m,3]): an OBJ or PLY file, vertex order kept.
+/// load_mesh(path) -> (V float32[n,3], F int64[m,3]): an OBJ or PLY file, vertex order kept,
+/// or a glTF file (.glb, .gltf) at rest (see GltfScene).
 #[pyfunction]
 pub(crate) fn load_mesh<'py>(py: Python<'py>, path: PathBuf) -> PyResult<MeshArrays<'py>> {
     let mesh = py
         .detach(|| iep_geom::load_mesh(&path))
         .map_err(to_py_err)?;
-    let flat: Vec<i64> = mesh
-        .faces()
-        .iter()
-        .flatten()
-        .map(|&i| i64::from(i))
-        .collect();
-    let f = Array2::from_shape_vec((mesh.face_count(), 3), flat).expect("m × 3");
-    Ok((vec3_array(py, mesh.positions()), f.into_pyarray(py)))
+    Ok(mesh_arrays(py, &mesh))
 }
 
 /// load_points(path) -> V float32[n,3]: the vertices of an OBJ or PLY file, faces or none

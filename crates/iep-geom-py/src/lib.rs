@@ -15,6 +15,7 @@ mod convert;
 mod frame;
 mod functions;
 mod geodesic;
+mod gltf;
 mod register;
 mod trees;
 
@@ -47,6 +48,7 @@ fn iep_geom_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<arap::PyArap>()?;
     m.add_class::<arap::PyMappedTransfer>()?;
     m.add_class::<register::PyRegistration>()?;
+    m.add_class::<gltf::PyGltfScene>()?;
     m.add_function(wrap_pyfunction!(arap::correspondence_transfer, m)?)?;
     m.add_function(wrap_pyfunction!(arap::route, m)?)?;
     m.add_function(wrap_pyfunction!(frame::frame_rotation, m)?)?;

@@ -4,6 +4,7 @@
     python -m iep_train.evaluate --data DATA --out DIR        # the geometric rows alone
     python -m iep_train.evaluate model.pt --data FAUST --holdout-subjects 8 9 --out DIR
     python -m iep_train.evaluate model.pt --data SET6890 --pose-data SET2500 --out DIR
+    python -m iep_train.evaluate [model.pt] --strangers --out DIR   # meshes made elsewhere
 
 The protocol is the layout's (:mod:`iep_train.data.layouts`: a synthetic set's own splits;
 FAUST's subjects × poses; DFAUST's subjects × sequences at LIMP's frames; a labelled OBJ
@@ -30,6 +31,9 @@ correspondence exists; the three baselines keep the pose sources on the shape so
 topology, so "geometric" is what the same bodies give with correspondence. Each model is then
 measured raw, refined and registered (:func:`register`: fitted onto the pose source's surface,
 as ``iep`` does by default where it uses the model).
+
+``--strangers`` runs the protocol on meshes no one here made instead (characters posed by
+their own skeletons, scans of other body models: :mod:`iep_train.strangers`).
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from tqdm import tqdm
 
+from iep_train import strangers
 from iep_train.answers import BASELINES, UNCHANGED, Transfer, load_model, model_rows
 from iep_train.atomic import write_text
 from iep_train.data import bounding_box_centre
@@ -270,10 +275,27 @@ def main(argv: list[str] | None = None) -> None:
         action="store_true",
         help="also measure each model from a random half of the pose source's vertices",
     )
+    parser.add_argument(
+        "--strangers",
+        action="store_true",
+        help="instead of --data: the protocol on meshes no one here made (characters and scans "
+        "of the shared data folder, iep_train.strangers), through iep's default path",
+    )
+    parser.add_argument(
+        "--limit", type=int, help="with --strangers: at most this many pairs of each kind"
+    )
     parser.add_argument("--out", type=Path, required=True, help="folder for report.json/.png")
     args = parser.parse_args(argv)
+    if args.strangers:
+        try:
+            report = strangers.evaluate(args.out, args.model, args.limit, args.seed)
+        except (ValueError, OSError) as e:
+            raise SystemExit(f"error: {e}") from e
+        print(strangers.table(report))
+        print(f"{args.out / 'report.json'}, {args.out / 'report.png'}")
+        return
     if args.data is None:
-        parser.error("--data is required")
+        parser.error("--data is required (or --strangers)")
     try:
         spec = data_spec(args)
         models = {args.name: load_model(args.model)} if args.model else {}
