@@ -150,6 +150,7 @@ def test_iep_refines_the_models_result_by_default(
             faces,
             iterations=iep_geom.REFINE_ITERATIONS,
             position_weight=iep_geom.REFINE_POSITION_WEIGHT,
+            link_parts=iep_geom.REFINE_LINK_PARTS,
         )
         got, _ = iep_geom.load_mesh(out)
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-4)

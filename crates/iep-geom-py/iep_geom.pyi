@@ -22,6 +22,7 @@ __all__ = [
     "MappedTransfer",
     "PathTrees",
     "REFINE_ITERATIONS",
+    "REFINE_LINK_PARTS",
     "REFINE_POSITION_WEIGHT",
     "Registration",
     "all_pairs_geodesics",
@@ -67,6 +68,7 @@ DEFAULT_LAMBDA: Final[float]
 MAX_SMOOTHING_ITERATIONS: Final[int]
 DEFAULT_DISTORTION_SAMPLES: Final[int]
 REFINE_ITERATIONS: Final[int]
+REFINE_LINK_PARTS: Final[bool]
 REFINE_POSITION_WEIGHT: Final[float]
 
 class _Validation(TypedDict):
@@ -145,6 +147,7 @@ def correspondence_transfer(
     f: ArrayLike,
     iterations: int = 1,
     position_weight: float = 1e-05,
+    link_parts: bool = False,
 ) -> _F32: ...
 
 @final

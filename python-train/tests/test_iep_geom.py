@@ -427,6 +427,7 @@ def test_correspondence_transfer_of_a_body_onto_itself_and_onto_another(body) ->
 
 def test_the_refinement_options_are_exported() -> None:
     assert iep_geom.REFINE_ITERATIONS == 30 and iep_geom.REFINE_POSITION_WEIGHT == 2e-4
+    assert iep_geom.REFINE_LINK_PARTS is True
 
 
 def test_edge_length_error_closed_form() -> None:

@@ -10,6 +10,9 @@ from pathlib import Path
 import iep_geom
 import numpy as np
 import pytest
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from iep_train import strangers
@@ -76,6 +79,27 @@ def test_the_error_ignores_a_rigid_motion_and_measures_the_rest() -> None:
     assert strangers.aligned_error(grown, v) == pytest.approx(0.01, rel=0.2)
 
 
+def test_a_part_moved_away_from_the_body_breaks_its_contacts() -> None:
+    scene = iep_geom.GltfScene(shared_file("characters/kenney_platformer_character.glb"))
+    rest, faces = scene.rest()
+    assert strangers.broken_contacts(rest, rest, faces) == 0
+    # The part of the last face (the antenna) lifted by a fifth of the robot's size: its
+    # contacts are broken, and no other.
+    n = len(rest)
+    edges = np.concatenate([faces[:, :2], faces[:, 1:]])
+    graph = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    size = np.linalg.norm(rest.max(axis=0) - rest.min(axis=0))
+    lifted = rest.copy()
+    antenna = labels == labels[faces[-1, 0]]
+    lifted[antenna] += [0.0, 0.2 * size, 0.0]
+    near = cKDTree(rest[~antenna]).query_ball_point(rest[antenna], strangers.CONTACT * size)
+    touching = {labels[~antenna][j] for js in near for j in js}
+    assert touching and strangers.broken_contacts(lifted, rest, faces) == len(touching)
+    # Moving the whole body breaks nothing.
+    assert strangers.broken_contacts(rest + 5.0, rest, faces) == 0
+
+
 def test_a_run_reports_every_row_and_draws_every_pair(tmp_path: Path) -> None:
     main(["--strangers", "--limit", "1", "--out", str(tmp_path)])
     report = json.loads((tmp_path / "report.json").read_text())
@@ -87,4 +111,5 @@ def test_a_run_reports_every_row_and_draws_every_pair(tmp_path: Path) -> None:
         # With the true correspondence the answer is near: the cases line up.
         assert rows["geometric, true correspondence"]["ratio"] < 0.25, case["name"]
         assert all(np.isfinite(r["error"]) and r["error"] >= 0 for r in rows.values())
+        assert rows["shape unchanged"]["broken_contacts"] == 0
     assert (tmp_path / "report.png").stat().st_size > 10_000

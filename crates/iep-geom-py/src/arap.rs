@@ -35,10 +35,12 @@ pub(crate) fn route(
 /// correspondence_transfer(P, S, F, iterations=1, position_weight=1e-5) -> float32[n,3]: the
 /// shape source S in the pose of the pose source P, two meshes of one topology (faces F):
 /// ARAP rotations from S's one-rings to P's, then one cotangent solve with S's own edges.
-/// To refine a model's result (P) onto S, pass `iterations=REFINE_ITERATIONS,
-/// position_weight=REFINE_POSITION_WEIGHT`.
+/// `link_parts` links the parts of an S made of several into one body (for carrying S onto a
+/// model's result). To refine a model's result (P) onto S, pass
+/// `iterations=REFINE_ITERATIONS, position_weight=REFINE_POSITION_WEIGHT,
+/// link_parts=REFINE_LINK_PARTS`.
 #[pyfunction]
-#[pyo3(signature = (p, s, f, iterations = 1, position_weight = 1e-5))]
+#[pyo3(signature = (p, s, f, iterations = 1, position_weight = 1e-5, link_parts = false))]
 pub(crate) fn correspondence_transfer<'py>(
     py: Python<'py>,
     p: Positions<'py>,
@@ -46,6 +48,7 @@ pub(crate) fn correspondence_transfer<'py>(
     f: Faces<'py>,
     iterations: usize,
     position_weight: f64,
+    link_parts: bool,
 ) -> PyResult<Bound<'py, PyArray2<f32>>> {
     let shape = mesh(&s, &f)?;
     let pose = shape
@@ -54,6 +57,7 @@ pub(crate) fn correspondence_transfer<'py>(
     let options = TransferOptions {
         iterations,
         position_weight,
+        link_parts,
     };
     let result = py
         .detach(|| iep_geom::correspondence_transfer(&pose, &shape, &options))
@@ -231,8 +235,8 @@ impl PyMappedTransfer {
         let (pose, shape) = (mesh(&a, &fa)?, mesh(&s, &fs)?);
         let posed = positions(&x, "X")?;
         let options = TransferOptions {
-            iterations: 1,
             position_weight,
+            ..TransferOptions::default()
         };
         let transfer = py
             .detach(|| iep_geom::MappedTransfer::new(&pose, &shape, &posed, options))

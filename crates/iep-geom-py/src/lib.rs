@@ -43,6 +43,7 @@ fn iep_geom_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "REFINE_POSITION_WEIGHT",
         TransferOptions::REFINE.position_weight,
     )?;
+    m.add("REFINE_LINK_PARTS", TransferOptions::REFINE.link_parts)?;
     m.add_class::<geodesic::PyGeodesicGraph>()?;
     m.add_class::<trees::PyPathTrees>()?;
     m.add_class::<arap::PyArap>()?;

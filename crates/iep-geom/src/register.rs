@@ -120,7 +120,7 @@ impl Registration {
         let stages = options
             .weights
             .iter()
-            .map(|&w| Arap::new(shape, &Constraints::soft_everywhere(n, w)))
+            .map(|&w| Arap::with_linked_parts(shape, &Constraints::soft_everywhere(n, w)))
             .collect::<Result<Vec<Arap>>>()?;
         Ok(Registration {
             stages,

@@ -54,6 +54,7 @@ def refine(result: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> np.ndarr
         faces,
         iterations=iep_geom.REFINE_ITERATIONS,
         position_weight=iep_geom.REFINE_POSITION_WEIGHT,
+        link_parts=iep_geom.REFINE_LINK_PARTS,
     )
 
 

@@ -21,7 +21,9 @@ after the rigid motion that best aligns them (:func:`aligned_error`), in the sha
 units, each also as a ratio to "shape unchanged": iep puts the pose on the shape source in the
 shape source's own frame, while an answer keeps the global turn of the pose source's scan or
 animation (a FAUST subject turned aside, a character that falls), which is not part of the
-pose. Edge errors are relative edge-length errors to the answer.
+pose. Edge errors are relative edge-length errors to the answer; "broken contacts" counts the pairs
+of parts of a mesh of several that touch at rest and that a result leaves apart
+(:func:`broken_contacts`).
 """
 
 from __future__ import annotations
@@ -33,6 +35,9 @@ from pathlib import Path
 
 import iep_geom
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
@@ -152,6 +157,35 @@ def aligned_error(result: np.ndarray, answer: np.ndarray) -> float:
     return float(np.linalg.norm(turn.apply(a) - b, axis=1).mean())
 
 
+#: Parts are in contact at rest within this share of the body's size (the diagonal of its
+#: bounding box), and a contact is broken where their gap grows by :data:`BROKEN` of it.
+CONTACT, BROKEN = 0.02, 0.05
+
+
+def broken_contacts(result: np.ndarray, shape: np.ndarray, faces: np.ndarray) -> int:
+    """How many pairs of the shape source's parts (connected components) that touch at rest
+    (within :data:`CONTACT` of the body's size) lie apart in ``result`` (their gap grown by
+    :data:`BROKEN` of it): a robot's plate or a piece of clothing left behind."""
+    n = len(shape)
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    graph = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    count, labels = connected_components(graph, directed=False)
+    if count < 2:
+        return 0
+    size = float(np.linalg.norm(shape.max(axis=0) - shape.min(axis=0)))
+    tree = cKDTree(shape)
+    broken = 0
+    for a in range(count):
+        inside = np.flatnonzero(labels == a)
+        near = tree.query_ball_point(shape[inside], CONTACT * size)
+        for b in {labels[j] for js in near for j in js} - set(range(a + 1)):
+            other = labels == b
+            at_rest = cKDTree(shape[other]).query(shape[inside])[0].min()
+            now = cKDTree(result[other]).query(result[inside])[0].min()
+            broken += int(now > at_rest + BROKEN * size)
+    return broken
+
+
 def answers(case: Case, model: Path | None, seed: int) -> dict[str, np.ndarray]:
     """Every row's result for one case."""
     shape = (case.shape, case.faces)
@@ -181,6 +215,7 @@ def evaluate(out: Path, model: Path | None = None, limit: int | None = None, see
                 "error": error,
                 "ratio": error / unchanged,
                 "edge_length_error": iep_geom.edge_length_error(result, case.answer, case.faces),
+                "broken_contacts": broken_contacts(result, case.shape, case.faces),
             }
         report["cases"].append({"group": case.group, "name": case.name, "rows": rows})
         # Drawn upright (the renderer's frame: z up, facing −y), each from its own surface.
@@ -201,6 +236,7 @@ def evaluate(out: Path, model: Path | None = None, limit: int | None = None, see
                 "mean_edge_length_error": float(
                     np.mean([c["rows"][row]["edge_length_error"] for c in mine])
                 ),
+                "broken_contacts": int(sum(c["rows"][row]["broken_contacts"] for c in mine)),
                 "pairs": len(mine),
             }
             for row in ROWS

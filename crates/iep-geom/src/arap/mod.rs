@@ -40,6 +40,7 @@
 
 mod mapped;
 mod rotation;
+mod springs;
 mod system;
 #[cfg(test)]
 mod tests;
@@ -49,12 +50,12 @@ use glam::{DMat3, DVec3, Vec3};
 use rayon::prelude::*;
 
 use crate::error::{GeomError, Result};
-use crate::laplacian::cotan_weights;
 use crate::mesh::Mesh;
 pub use mapped::MappedTransfer;
 use rotation::outer;
 pub use rotation::{nearest_rotation, rotation_power};
-use system::{Factor, check_every_component_is_held, constrained_vertices, factor_system};
+use springs::Springs;
+use system::{Factor, check_every_body_is_held, constrained_vertices, factor_system};
 pub use transfer::{ShapeTransfer, TransferOptions, correspondence_transfer};
 
 /// The vertices an [`Arap`] solver holds at targets.
@@ -117,8 +118,9 @@ impl Constraints {
 /// ```
 pub struct Arap {
     rest: Mesh,
-    /// Clamped cotangent weight of every edge, in [`crate::Topology::edges`] order.
-    weights: Vec<f64>,
+    /// The rest shape's edges with their clamped cotangent weights, and the links between its
+    /// parts.
+    springs: Springs,
     /// For every vertex, its unknown's index, or `None` for a hard-constrained vertex.
     unknown: Vec<Option<u32>>,
     /// The soft constraints with absolute weights, as a diagonal over the vertices.
@@ -131,6 +133,7 @@ impl std::fmt::Debug for Arap {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Arap")
             .field("vertices", &self.rest.vertex_count())
+            .field("part links", &self.springs.link_count())
             .field("hard", &self.unknown.iter().filter(|u| u.is_none()).count())
             .field("soft", &self.soft.iter().filter(|&&w| w > 0.0).count())
             .finish()
@@ -138,23 +141,46 @@ impl std::fmt::Debug for Arap {
 }
 
 impl Arap {
-    /// Builds and factors the global step's system for `rest` with `constraints`.
+    /// Builds and factors the global step's system for `rest` with `constraints`, every
+    /// connected component of `rest` its own body.
     ///
     /// Errors: a constrained vertex out of range, a vertex both hard and soft or listed twice,
     /// a soft weight that is not finite and positive, no constraint at all, or a system that is
     /// not positive definite (a connected component with no constrained vertex, for instance).
     pub fn new(rest: &Mesh, constraints: &Constraints) -> Result<Self> {
+        Self::build(rest, constraints, false)
+    }
+
+    /// [`Arap::new`] with the parts of a mesh made of several (a robot's plates, clothes, a
+    /// character's separate eyes) linked where they lie close at rest, so that they turn and
+    /// move as one body: each vertex to the nearest vertex of another part within twice the
+    /// mean edge length (or 1.5 times its part's smallest gap, so that every part is linked to
+    /// its nearest), with a typical edge's weight. A component is then refused only where no
+    /// vertex of it or of the parts linked to it is constrained.
+    ///
+    /// ```
+    /// use glam::Vec3;
+    /// use iep_geom::{Arap, Constraints, Mesh};
+    /// // Two triangles a hair apart: hold the first, pull nothing on the second.
+    /// let two = Mesh::new(
+    ///     vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::X * 1.01, Vec3::X * 2.0, Vec3::new(1.01, 1.0, 0.0)],
+    ///     vec![[0, 1, 2], [3, 4, 5]],
+    /// ).unwrap();
+    /// let held = Constraints { hard: vec![0, 1, 2], soft: vec![] };
+    /// assert!(Arap::new(&two, &held).is_err()); // the second triangle is free
+    /// assert!(Arap::with_linked_parts(&two, &held).is_ok()); // it hangs on the first
+    /// ```
+    pub fn with_linked_parts(rest: &Mesh, constraints: &Constraints) -> Result<Self> {
+        Self::build(rest, constraints, true)
+    }
+
+    fn build(rest: &Mesh, constraints: &Constraints, link_parts: bool) -> Result<Self> {
         let n = rest.vertex_count();
-        let weights: Vec<f64> = cotan_weights(rest)
-            .into_iter()
-            .map(|w| w.max(0.0))
-            .collect();
+        let springs = Springs::of(rest, link_parts);
         let topology = rest.topology();
-        let mut diagonal = vec![0.0f64; n];
-        for (&[a, b], &w) in topology.edges().iter().zip(&weights) {
-            diagonal[a as usize] += w;
-            diagonal[b as usize] += w;
-        }
+        let diagonal: Vec<f64> = (0..n)
+            .map(|i| springs.ring(topology, i).map(|(_, w)| w).sum())
+            .collect();
         let mean_diagonal = diagonal.iter().sum::<f64>() / n as f64;
         if mean_diagonal <= 0.0 {
             return Err(GeomError::InvalidArgument(
@@ -163,11 +189,11 @@ impl Arap {
         }
 
         let (unknown, soft) = constrained_vertices(rest, constraints, mean_diagonal)?;
-        check_every_component_is_held(rest, &unknown, &soft)?;
-        let factor = factor_system(rest, &weights, &diagonal, &unknown, &soft)?;
+        check_every_body_is_held(springs.bodies(), &unknown, &soft)?;
+        let factor = factor_system(rest, &springs, &diagonal, &unknown, &soft)?;
         Ok(Self {
             rest: rest.clone(),
-            weights,
+            springs,
             unknown,
             soft,
             mean_diagonal,
@@ -211,10 +237,10 @@ impl Arap {
             .map(|i| {
                 let (s_i, x_i) = (rest[i].as_dvec3(), deformed[i].as_dvec3());
                 let mut covariance = DMat3::ZERO;
-                for (&j, &e) in topology.neighbors(i).iter().zip(topology.neighbor_edges(i)) {
-                    let s = s_i - rest[j as usize].as_dvec3();
-                    let x = x_i - deformed[j as usize].as_dvec3();
-                    covariance += outer(x * self.weights[e as usize], s);
+                for (j, w) in self.springs.ring(topology, i) {
+                    let s = s_i - rest[j].as_dvec3();
+                    let x = x_i - deformed[j].as_dvec3();
+                    covariance += outer(x * w, s);
                 }
                 nearest_rotation(covariance)
             })
@@ -237,8 +263,7 @@ impl Arap {
                 let row = self.unknown[i]? as usize;
                 let s_i = rest[i].as_dvec3();
                 let mut b = targets[i].as_dvec3() * self.soft[i];
-                for (&j, &e) in topology.neighbors(i).iter().zip(topology.neighbor_edges(i)) {
-                    let (j, w) = (j as usize, self.weights[e as usize]);
+                for (j, w) in self.springs.ring(topology, i) {
                     b += (rotations[i] + rotations[j]) * (s_i - rest[j].as_dvec3()) * (w / 2.0);
                     if self.unknown[j].is_none() {
                         b += targets[j].as_dvec3() * w;

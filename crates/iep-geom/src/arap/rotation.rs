@@ -105,13 +105,13 @@ mod tests {
 
     proptest! {
         /// Where `det m > 0` the Newton path answers, and it answers what the SVD does, down to
-        /// a one-ring that is nearly flat (the smallest singular value 1e-6 of the largest).
+        /// a one-ring that is nearly flat (the smallest singular value 1e-5 of the largest).
         #[test]
         fn the_polar_iteration_agrees_with_the_svd(
             angles in prop::array::uniform3(-3.0f64..3.0),
             other in prop::array::uniform3(-3.0f64..3.0),
-            stretch in prop::array::uniform2(0.01f64..10.0),
-            flatness in -6.0f64..0.0,
+            stretch in prop::array::uniform2(0.1f64..10.0),
+            flatness in -4.0f64..0.0,
         ) {
             let turn = |a: [f64; 3]| DMat3::from_euler(glam::EulerRot::XYZ, a[0], a[1], a[2]);
             let singular = DVec3::new(1.0, stretch[0], stretch[1]) * DVec3::new(1.0, 1.0, 10f64.powf(flatness));

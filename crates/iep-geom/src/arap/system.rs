@@ -11,6 +11,7 @@ use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Side};
 
 use super::Constraints;
+use super::springs::Springs;
 use crate::error::{GeomError, Result};
 use crate::mesh::Mesh;
 
@@ -73,28 +74,28 @@ pub(super) fn constrained_vertices(
     Ok((unknown, soft))
 }
 
-/// Without a constrained vertex, a connected component is free to move and the system is
-/// singular (numerically it may still factor, into garbage): refuse it by name.
-pub(super) fn check_every_component_is_held(
-    rest: &Mesh,
+/// Without a constrained vertex, a body (a connected component, with the parts linked to it)
+/// is free to move and the system is singular (numerically it may still factor, into
+/// garbage): refuse it by name.
+pub(super) fn check_every_body_is_held(
+    bodies: &[u32],
     unknown: &[Option<u32>],
     soft: &[f64],
 ) -> Result<()> {
-    let labels = rest.topology().component_labels();
-    let mut held = vec![false; labels.iter().max().map_or(0, |&l| l as usize + 1)];
-    for (v, &label) in labels.iter().enumerate() {
-        held[label as usize] |= unknown[v].is_none() || soft[v] > 0.0;
+    let mut held = vec![false; bodies.iter().max().map_or(0, |&l| l as usize + 1)];
+    for (v, &body) in bodies.iter().enumerate() {
+        held[body as usize] |= unknown[v].is_none() || soft[v] > 0.0;
     }
-    match held.iter().position(|&h| !h) {
+    match (0..held.len()).find(|&b| !held[b] && bodies.contains(&(b as u32))) {
         None => Ok(()),
         Some(free) => {
-            let vertex = labels
+            let vertex = bodies
                 .iter()
                 .position(|&l| l as usize == free)
                 .unwrap_or_default();
             Err(GeomError::InvalidArgument(format!(
-                "the connected component of vertex {vertex} has no constrained vertex, so its \
-                 position is free"
+                "the connected component of vertex {vertex} (with the parts linked to it) has no \
+                 constrained vertex, so its position is free"
             )))
         }
     }
@@ -138,7 +139,7 @@ const SUPERNODAL_ABOVE: SupernodalThreshold = SupernodalThreshold(0.5);
 /// its own), from the edges.
 pub(super) fn factor_system(
     rest: &Mesh,
-    weights: &[f64],
+    springs: &Springs,
     diagonal: &[f64],
     unknown: &[Option<u32>],
     soft: &[f64],
@@ -165,9 +166,8 @@ pub(super) fn factor_system(
     for (column, &v) in vertex_of.iter().enumerate() {
         starts.push(rows.len());
         above.clear();
-        for (&j, &e) in topology.neighbors(v).iter().zip(topology.neighbor_edges(v)) {
-            let w = weights[e as usize];
-            match unknown[j as usize] {
+        for (j, w) in springs.ring(topology, v) {
+            match unknown[j] {
                 Some(row) if (row as usize) < column && w > 0.0 => above.push((row as usize, -w)),
                 _ => {}
             }

@@ -217,18 +217,112 @@ fn bad_options_and_constraints_are_named() {
     assert!(matches!(short, GeomError::TopologyMismatch(_)), "{short}");
 }
 
+/// Meshes of several parts side by side: each part a grid of 4 × 4 cells of 0.25, the next
+/// one `gap` further along x.
+fn parts(count: usize, gap: f32) -> Mesh {
+    let one = primitives::grid(4, 4, 0.25);
+    let (mut positions, mut faces) = (Vec::new(), Vec::new());
+    for k in 0..count {
+        let offset = positions.len() as u32;
+        let shift = Vec3::X * k as f32 * (1.0 + gap);
+        positions.extend(one.positions().iter().map(|&p| p + shift));
+        faces.extend(one.faces().iter().map(|f| f.map(|i| i + offset)));
+    }
+    Mesh::new(positions, faces).unwrap()
+}
+
 #[test]
-fn a_component_without_a_constraint_is_refused() {
-    let two = primitives::two_triangles();
-    let err = Arap::new(
-        &two,
+fn a_body_without_a_constraint_is_refused() {
+    // Two clusters of two parts each, far apart: parts link within a cluster, not across.
+    let near = parts(2, 0.1);
+    let n = near.vertex_count();
+    let far: Vec<Vec3> = near
+        .positions()
+        .iter()
+        .map(|&p| p + Vec3::Y * 50.0)
+        .collect();
+    let faces: Vec<[u32; 3]> = near
+        .faces()
+        .iter()
+        .copied()
+        .chain(near.faces().iter().map(|f| f.map(|i| i + n as u32)))
+        .collect();
+    let four = Mesh::new([near.positions(), &far[..]].concat(), faces).unwrap();
+    let err = Arap::with_linked_parts(
+        &four,
         &Constraints {
             hard: vec![0],
             soft: vec![],
         },
     )
     .unwrap_err();
-    assert!(err.to_string().contains("component of vertex 3"), "{err}");
+    assert!(
+        err.to_string()
+            .contains(&format!("component of vertex {n}")),
+        "{err}"
+    );
+    // Held in each cluster, every part is held.
+    let held = Constraints {
+        hard: vec![0, n as u32],
+        soft: vec![],
+    };
+    assert!(Arap::with_linked_parts(&four, &held).is_ok());
+    // Unlinked, each part is its own body.
+    assert!(Arap::new(&four, &held).is_err());
+}
+
+#[test]
+fn parts_near_each_other_are_linked_and_move_as_one() {
+    let two = parts(2, 0.1);
+    let all = Constraints::soft_everywhere(two.vertex_count(), 1.0);
+    let arap = Arap::with_linked_parts(&two, &all).unwrap();
+    assert!(arap.springs.link_count() >= 5, "{arap:?}"); // along the facing rows
+    assert_eq!(Arap::new(&two, &all).unwrap().springs.link_count(), 0);
+    // Hold the first part turned a quarter about z: the second, unconstrained, turns with it.
+    let first: Vec<u32> = (0..25).collect();
+    let turn = Quat::from_rotation_z(std::f32::consts::FRAC_PI_2);
+    let targets: Vec<Vec3> = two.positions().iter().map(|&p| turn * p).collect();
+    let held = Arap::with_linked_parts(
+        &two,
+        &Constraints {
+            hard: first,
+            soft: vec![],
+        },
+    )
+    .unwrap();
+    let moved = held.deform(two.positions(), &targets, 200).unwrap();
+    assert!(
+        max_distance(&moved, &targets) < 0.02,
+        "{}",
+        max_distance(&moved, &targets)
+    );
+}
+
+#[test]
+fn a_pose_that_pulls_one_part_away_leaves_it_attached() {
+    // The pose source moves the second part 1 away: no rotation anywhere, so the transfer with
+    // linked parts rebuilds the rest shape's layout, gap included; without links the part
+    // follows the pose source.
+    let two = parts(2, 0.1);
+    let pulled = two
+        .with_positions(
+            two.positions()
+                .iter()
+                .enumerate()
+                .map(|(i, &p)| if i >= 25 { p + Vec3::X } else { p })
+                .collect(),
+        )
+        .unwrap();
+    let linked = TransferOptions {
+        link_parts: true,
+        ..TransferOptions::default()
+    };
+    let result = correspondence_transfer(&pulled, &two, &linked).unwrap();
+    let gap = |m: &[Vec3]| m[25].x - m[4].x; // first column of part two, last of part one
+    assert!((gap(result.positions()) - gap(two.positions())).abs() < 0.01);
+    let apart = correspondence_transfer(&pulled, &two, &TransferOptions::default()).unwrap();
+    assert!((gap(apart.positions()) - gap(pulled.positions())).abs() < 0.01);
+    assert!((gap(pulled.positions()) - gap(two.positions()) - 1.0).abs() < 1e-6);
 }
 
 #[test]
@@ -252,16 +346,16 @@ fn handles_move_a_strip_and_the_energy_falls_with_iterations() {
     }
     let energy = |x: &[Vec3]| -> f64 {
         let r = arap.rotations(x).unwrap();
-        strip
-            .topology()
-            .edges()
-            .iter()
-            .zip(&arap.weights)
-            .map(|(&[a, b], &w)| {
-                let (a, b) = (a as usize, b as usize);
+        (0..x.len())
+            .flat_map(|a| {
+                arap.springs
+                    .ring(strip.topology(), a)
+                    .map(move |(b, w)| (a, b, w))
+            })
+            .map(|(a, b, w)| {
                 let s = (strip.positions()[a] - strip.positions()[b]).as_dvec3();
                 let d = (x[a] - x[b]).as_dvec3();
-                w * ((d - r[a] * s).length_squared() + (-d + r[b] * s).length_squared())
+                w * (d - r[a] * s).length_squared()
             })
             .sum()
     };

@@ -19,14 +19,20 @@ pub struct TransferOptions {
     /// matrix's mean diagonal (see [`Constraints`]): small, so that it only fixes the
     /// position; larger values keep more of the pose source's own edge lengths.
     pub position_weight: f64,
+    /// Whether the shape source's parts (where it is made of several) are linked into one body
+    /// ([`Arap::with_linked_parts`]): for carrying it onto a model's result, whose parts may
+    /// have drifted apart; not for the transfer through correspondence, where the pose
+    /// source's own parts articulate.
+    pub link_parts: bool,
 }
 
 impl Default for TransferOptions {
-    /// One iteration, position weight `1e-5`.
+    /// One iteration, position weight `1e-5`, parts not linked.
     fn default() -> Self {
         Self {
             iterations: 1,
             position_weight: 1e-5,
+            link_parts: false,
         }
     }
 }
@@ -42,10 +48,13 @@ impl TransferOptions {
     /// 22,044-iteration predecessor; the table is in docs/TRAINING.md): 15.4 cm / 4.5 % from
     /// the ground truth (vertex / edge-length error), against 15.3 cm / 6.3 % with 10
     /// iterations at `1e-3`; smoothing the rotations over neighbourhoods before the solve did
-    /// worse.
+    /// worse. The shape source's parts are linked, so that a character made of many comes
+    /// back in one piece (characters of the shared data folder: 1.99× "shape unchanged"
+    /// without links, 1.20× with, docs/EVALUATION.md).
     pub const REFINE: TransferOptions = TransferOptions {
         iterations: 30,
         position_weight: 2e-4,
+        link_parts: true,
     };
 }
 
@@ -82,7 +91,11 @@ impl ShapeTransfer {
         let constraints =
             Constraints::soft_everywhere(shape.vertex_count(), options.position_weight);
         Ok(Self {
-            arap: Arap::new(shape, &constraints)?,
+            arap: if options.link_parts {
+                Arap::with_linked_parts(shape, &constraints)?
+            } else {
+                Arap::new(shape, &constraints)?
+            },
             options,
         })
     }

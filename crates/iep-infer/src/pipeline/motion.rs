@@ -206,8 +206,8 @@ impl Pipeline {
         };
         let matched = anchor.with_positions(matching.place(anchor.positions()))?;
         let options = TransferOptions {
-            iterations: 1,
             position_weight: MAPPED_POSITION_WEIGHT,
+            ..TransferOptions::default()
         };
         let transfer = MappedTransfer::new(&matched, &self.shape, result.positions(), options)
             .map_err(InferError::Transfer)?;
