@@ -1,6 +1,7 @@
 """The protocol on meshes no one here made (``python -m iep_train.evaluate --strangers``): its
 cases carry true answers in the shape source's vertex order, the pose source reaches iep
-without correspondence, and a run writes its report and picture. The meshes are read from
+without correspondence, a run writes its report and picture, and no multi-part character
+comes back in pieces. The meshes are read from
 the shared data folder, which the repository never carries: skipped, naming the path, where
 it is absent."""
 
@@ -112,4 +113,7 @@ def test_a_run_reports_every_row_and_draws_every_pair(tmp_path: Path) -> None:
         assert rows["geometric, true correspondence"]["ratio"] < 0.25, case["name"]
         assert all(np.isfinite(r["error"]) and r["error"] >= 0 for r in rows.values())
         assert rows["shape unchanged"]["broken_contacts"] == 0
+        # Multi-part characters (a mech of 52 plates, a figure of 66 pieces) stay in one
+        # piece through the default path.
+        assert rows["iep"]["broken_contacts"] == 0, case["name"]
     assert (tmp_path / "report.png").stat().st_size > 10_000
