@@ -6,7 +6,7 @@ use std::sync::Mutex;
 use iep_geom::glam::Vec3;
 use iep_geom::sprs::CsMat;
 use iep_geom::{Connectivity, GeomError, Mesh};
-use numpy::ndarray::{Array1, Array2, ArrayView2};
+use numpy::ndarray::{Array1, Array2, Array3, ArrayView2};
 use numpy::{
     AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayLike1,
     PyArrayLike2, PyArrayLike3,
@@ -135,6 +135,21 @@ pub(crate) fn vec3_array<'py>(py: Python<'py>, points: &[Vec3]) -> Bound<'py, Py
     let flat: Vec<f32> = points.iter().flat_map(Vec3::to_array).collect();
     Array2::from_shape_vec((points.len(), 3), flat)
         .expect("n × 3")
+        .into_pyarray(py)
+}
+
+/// Poses of `n` vertices each (every slice in `poses` of length `n`) as `float32[k, n, 3]`.
+pub(crate) fn poses_array<'py, 'p>(
+    py: Python<'py>,
+    n: usize,
+    poses: impl ExactSizeIterator<Item = &'p [Vec3]>,
+) -> Bound<'py, PyArray3<f32>> {
+    let k = poses.len();
+    let flat: Vec<f32> = poses
+        .flat_map(|p| p.iter().flat_map(Vec3::to_array))
+        .collect();
+    Array3::from_shape_vec((k, n, 3), flat)
+        .expect("k × n × 3")
         .into_pyarray(py)
 }
 

@@ -3,10 +3,9 @@
 
 use std::path::PathBuf;
 
-use iep_geom::glam::Vec3;
 use iep_geom::sprs::CsMat;
 use iep_geom::{GeomError, Mesh};
-use numpy::ndarray::{Array1, Array3};
+use numpy::ndarray::Array1;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -151,12 +150,8 @@ pub(crate) fn smoothing_group<'py>(
     let group = py.detach(|| iep_geom::laplacian_group(&mesh, count, seed));
     let n = mesh.vertex_count();
     let iterations = Array1::from_iter(group.iter().map(|c| i64::from(c.iterations)));
-    let flat: Vec<f32> = group
-        .iter()
-        .flat_map(|c| c.positions.iter().flat_map(Vec3::to_array))
-        .collect();
-    let copies = Array3::from_shape_vec((count, n, 3), flat).expect("count × n × 3");
-    Ok((iterations.into_pyarray(py), copies.into_pyarray(py)))
+    let copies = poses_array(py, n, group.iter().map(|c| &c.positions[..]));
+    Ok((iterations.into_pyarray(py), copies))
 }
 
 /// distortion_ranking(V, F) -> float64[n]: r_j = Σ over the one-ring of ‖p_j − u‖².

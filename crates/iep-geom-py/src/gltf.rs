@@ -2,9 +2,9 @@
 
 use std::path::PathBuf;
 
+use iep_geom::Mesh;
 use iep_geom::io::GltfScene;
-use numpy::ndarray::Array3;
-use numpy::{IntoPyArray, PyArray2, PyArray3};
+use numpy::{PyArray2, PyArray3};
 use pyo3::prelude::*;
 
 use crate::convert::*;
@@ -69,18 +69,8 @@ impl PyGltfScene {
             .detach(|| self.scene.motion(name, fps))
             .map_err(to_py_err)?;
         let n = self.scene.rest().vertex_count();
-        let flat: Vec<f32> = motion
-            .frames()
-            .iter()
-            .flat_map(|frame| {
-                frame
-                    .positions()
-                    .iter()
-                    .flat_map(iep_geom::glam::Vec3::to_array)
-            })
-            .collect();
-        let frames = Array3::from_shape_vec((motion.len(), n, 3), flat).expect("k × n × 3");
+        let frames = poses_array(py, n, motion.frames().iter().map(Mesh::positions));
         let rate = motion.fps().expect("a glTF motion has its rate");
-        Ok((frames.into_pyarray(py), rate))
+        Ok((frames, rate))
     }
 }

@@ -82,11 +82,14 @@ pub(super) fn check_every_body_is_held(
     unknown: &[Option<u32>],
     soft: &[f64],
 ) -> Result<()> {
-    let mut held = vec![false; bodies.iter().max().map_or(0, |&l| l as usize + 1)];
+    let count = bodies.iter().max().map_or(0, |&l| l as usize + 1);
+    // Labels merged into another body are in no vertex: only the ones in use must be held.
+    let (mut used, mut held) = (vec![false; count], vec![false; count]);
     for (v, &body) in bodies.iter().enumerate() {
+        used[body as usize] = true;
         held[body as usize] |= unknown[v].is_none() || soft[v] > 0.0;
     }
-    match (0..held.len()).find(|&b| !held[b] && bodies.contains(&(b as u32))) {
+    match (0..count).find(|&b| used[b] && !held[b]) {
         None => Ok(()),
         Some(free) => {
             let vertex = bodies
